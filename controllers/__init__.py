@@ -1,0 +1,1 @@
+"""Controllers for flightsim: the controller protocol and its implementations."""

@@ -1,0 +1,44 @@
+"""Entry point of the ``flightsim`` console script.
+
+Each subcommand is a module in this package exposing ``register(subparsers)``, which adds its parser
+and sets ``func`` to a function ``(args) -> int`` (the exit code). Errors that a user can fix
+(bad data files, impossible conditions) are subclasses of :class:`UserError` or ``ValueError`` and
+are printed as one line; no traceback reaches the user.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from . import info
+
+SUBCOMMANDS = [info]
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="flightsim",
+        description="Nonlinear 6-DOF transport-aircraft simulator for actuator-failure studies.",
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for module in SUBCOMMANDS:
+        module.register(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not hasattr(args, "func"):
+        parser.print_help()
+        return 0
+    try:
+        return int(args.func(args) or 0)
+    except (ValueError, OSError) as exc:
+        print(f"flightsim {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
