@@ -11,9 +11,9 @@ from __future__ import annotations
 import argparse
 import sys
 
-from . import info
+from . import demo, info
 
-SUBCOMMANDS = [info]
+SUBCOMMANDS = [info, demo]
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -1,0 +1,25 @@
+"""Shared fixtures and reference-data readers for the test suite."""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+REFERENCE = Path(__file__).parent / "reference"
+
+
+def read_csv_columns(path: Path) -> dict[str, np.ndarray]:
+    """A CSV file as named float columns (empty cells become NaN)."""
+    with open(path, newline="") as f:
+        rows = list(csv.DictReader(f))
+    return {k: np.array([float(r[k]) if r[k] != "" else np.nan for r in rows]) for k in rows[0]}
+
+
+@pytest.fixture(scope="session")
+def transport():
+    from flightsim import make_plant
+
+    return make_plant("transport_747_fc9")
