@@ -13,21 +13,30 @@ one step and returns the new ``x``. A closed-loop runner uses it as::
         u = controller_output(plant.time_s, x)         # any function of time and state
         x = plant.step(u)                              # zero-order hold of u over one dt
 
-**Earth models** (``earth=``):
+**Earth models** (``earth=``), each with the aircraft placed on the equator (latitude 0):
 
-- ``"matched"`` (default): a JSBSim planet written for the comparison: a non-rotating sphere of the
-  WGS-84 equatorial radius with inverse-square gravity whose GM gives exactly our g0 =
-  32.174 ft/s^2 at ``gravity_altitude_ft`` (the flight altitude), our constant-gravity plant's
-  value. What is left of the round Earth is its curvature: level flight at V over a sphere needs
-  V^2/r = 0.0287 ft/s^2 (0.09 % of g) less lift, and the local level frame turns at V/r =
-  3.7e-5 rad/s (0.13 deg of pitch attitude relative to inertial space per minute).
-- ``"wgs84"``: JSBSim's own Earth: rotating WGS-84 ellipsoid with J2 gravity. The aircraft is
-  placed on the equator heading north, where Coriolis acceleration (2 Omega x V) starts at zero
-  (Omega is parallel to V) and grows only with latitude: after 60 s at 774 ft/s (0.42 deg of
-  latitude) it is 2 Omega V sin(lat) = 8e-4 ft/s^2. The centrifugal acceleration Omega^2 r =
-  0.111 ft/s^2 and the J2/inverse-square gravity (32.076 ft/s^2 at 40,000 ft on the equator
-  against our 32.174) change the trim by about 0.7 % in lift; :mod:`flightsim.jsbsim_check`
-  reports this case separately and does not test it tightly.
+- ``"flat"`` (default): a JSBSim planet written for the comparison that reproduces our plant's
+  flat, non-rotating Earth with constant gravity: a non-rotating sphere of :data:`FLAT_RADIUS_FT`
+  (1000 times the WGS-84 equatorial radius) whose GM gives exactly g0 = 32.174 ft/s^2 at
+  ``gravity_altitude_ft``. Its curvature effects are 1000 times smaller than the Earth's below:
+  over 60 s at 774 ft/s, 2e-6 rad of attitude and 0.05 ft of height.
+- ``"sphere"``: the same at the real size (WGS-84 equatorial radius), to isolate curvature. Level
+  flight at V over a sphere of radius r needs V^2/r = 0.0287 ft/s^2 (0.09 % of g at 774 ft/s) less
+  lift than over a flat Earth, and the local level frame turns at the transport rate V/r =
+  3.7e-5 rad/s. JSBSim's FGTrim zeroes p, q, r and so trims *straight* flight, which over a
+  sphere is not level: after 60 s the path is (V t)^2 / 2r = 52 ft above the Earth-following
+  one and theta has grown by V t / r = 2.2e-3 rad, with gravity tilting against the path and
+  exciting the phugoid.
+- ``"wgs84"``: JSBSim's own Earth: rotating WGS-84 ellipsoid with J2 gravity, heading north on
+  the equator, where the Coriolis acceleration 2 Omega x V starts at zero (Omega parallel to V)
+  and reaches 2 Omega V sin(lat) = 8e-4 ft/s^2 after 60 s (0.42 deg of latitude). The
+  centrifugal acceleration Omega^2 r = 0.111 ft/s^2 and J2/inverse-square gravity make
+  JSBSim's effective gravity at 40,000 ft 32.076 ft/s^2 against our 32.174 (0.3 %), which moves
+  the trim by about 1 % in alpha.
+
+Our body rates are rates relative to the local level frame; JSBSim's ``velocities/p-rad_sec`` are
+relative to the Earth: :meth:`JSBSimPlant.state` subtracts the transport rate (zero to 1e-8 rad/s
+for ``"flat"``).
 
 **Atmosphere**: JSBSim's standard atmosphere is the US 1976 model with the same defining
 constants as :mod:`flightsim.atmosphere` (geopotential altitude with r0 = 6,356,766 m); at 40,000 ft
@@ -60,8 +69,10 @@ from .units import G0_FT_S2
 
 INTEGRATORS = {"euler": 1, "trapezoidal": 2, "adams-bashforth-2": 3, "adams-bashforth-3": 4, "adams-bashforth-4": 5}
 """JSBSim integrator codes (``FGPropagate::eIntegrateType``) by name."""
-EARTH_MODELS = ("matched", "wgs84")
+EARTH_MODELS = ("flat", "sphere", "wgs84")
 """Earth models of :class:`JSBSimPlant` (see the module docstring)."""
+FLAT_RADIUS_FT = 1000.0 * EARTH_RADIUS_FT
+"""Radius [ft] of the ``"flat"`` planet: a sphere 1000 times the Earth's, flat for this purpose."""
 TRIM_MODES = {"longitudinal": 0, "full": 1}
 """JSBSim ``simulation/do_simple_trim`` modes used here."""
 
@@ -127,17 +138,16 @@ class JSBSimPlant:
     dt_s : float
         Fixed time step [s] (default 1/120 s, 120 Hz).
     earth : str
-        ``"matched"`` or ``"wgs84"`` (module docstring).
+        ``"flat"``, ``"sphere"`` or ``"wgs84"`` (module docstring).
     gravity_altitude_ft : float or None
-        ``earth="matched"`` only: altitude [ft] at which JSBSim's gravity equals g0 (default the
-        aircraft's reference altitude; the comparison uses the flight altitude).
+        ``"flat"`` and ``"sphere"``: altitude [ft] where JSBSim's gravity GM/r^2 equals g0 (default
+        the aircraft's reference altitude; the comparison uses the flight altitude).
     integrator : str
         A key of :data:`INTEGRATORS`, used for all four JSBSim integrations.
     """
 
     def __init__(self, aircraft: Aircraft | str = "transport_747_fc9", *, dt_s: float = 1.0 / 120.0,
-                 earth: str = "matched", gravity_altitude_ft: float | None = None,
-                 integrator: str = "adams-bashforth-3"):
+                 earth: str = "flat", gravity_altitude_ft: float | None = None, integrator: str = "adams-bashforth-3"):
         if earth not in EARTH_MODELS:
             raise ValueError(f"earth={earth!r}: expected one of {list(EARTH_MODELS)}")
         if integrator not in INTEGRATORS:
@@ -152,17 +162,17 @@ class JSBSimPlant:
         self.root = write_jsbsim_root(self._tmp.name, self.aircraft)
         g_alt = self.aircraft.reference.altitude_ft if gravity_altitude_ft is None else float(gravity_altitude_ft)
         self.gravity_altitude_ft = g_alt
-        self.radius_ft = EARTH_RADIUS_FT
+        self.radius_ft = FLAT_RADIUS_FT if earth == "flat" else EARTH_RADIUS_FT
         fdm = jsbsim.FGFDMExec(str(self.root.root_dir))
         fdm.set_debug_level(0)
-        if earth == "matched":
-            planet = Path(self._tmp.name) / "planet_matched.xml"
-            planet.write_text(matched_planet_xml(radius_ft=self.radius_ft, altitude_ft=g_alt))
+        if earth != "wgs84":
+            planet = Path(self._tmp.name) / f"planet_{earth}.xml"
+            planet.write_text(planet_xml(radius_ft=self.radius_ft, altitude_ft=g_alt))
             if not fdm.load_planet(str(planet), False):
                 raise RuntimeError(f"JSBSim could not load the planet file {planet}")
         if not fdm.load_model(self.root.model_name):
             raise RuntimeError(f"JSBSim could not load the generated model {self.root.aircraft_xml}")
-        fdm["simulation/gravity-model"] = 0 if earth == "matched" else 1
+        fdm["simulation/gravity-model"] = 1 if earth == "wgs84" else 0  # 0: GM/r^2, 1: WGS-84 with J2
         for prop in _INTEGRATOR_PROPERTIES:
             fdm[prop] = INTEGRATORS[integrator]
         fdm.set_dt(self.dt_s)
@@ -200,8 +210,13 @@ class JSBSimPlant:
         f["ic/lat-geod-rad"] = self._lat0 + x[S.x_north] / rh
         f["ic/long-gc-rad"] = self._lon0 + x[S.y_east] / rh
         f["ic/h-sl-ft"] = x[S.h]
+        t_bn = _body_from_ned(x[S.phi], x[S.theta], x[S.psi])
+        v_ned = t_bn.T @ x[[S.u, S.v, S.w]]
+        omega_b = t_bn @ _transport_rate_ned(v_ned, f["ic/lat-geod-rad"], rh)
+        x_jsb = x.copy()
+        x_jsb[[S.p, S.q, S.r]] += omega_b  # JSBSim's rates are relative to the Earth, ours to the local level
         for idx, prop in _IC_PROPERTIES.items():
-            f[prop] = x[idx]
+            f[prop] = x_jsb[idx]
         self.set_input(u)
         f.run_ic()
         f.set_sim_time(0.0)
@@ -213,9 +228,13 @@ class JSBSimPlant:
         x = np.zeros(N_STATES)
         for idx, prop in _STATE_PROPERTIES.items():
             x[idx] = f[prop]
+        x[S.psi] = math.atan2(math.sin(x[S.psi]), math.cos(x[S.psi]))  # JSBSim gives [0, 2 pi)
         rh = self.radius_ft + x[S.h]
-        x[S.x_north] = (f["position/lat-geod-rad"] - self._lat0) * rh
-        x[S.y_east] = (f["position/long-gc-rad"] - self._lon0) * rh * math.cos(f["position/lat-geod-rad"])
+        lat = f["position/lat-geod-rad"]
+        x[S.x_north] = (lat - self._lat0) * rh
+        x[S.y_east] = (f["position/long-gc-rad"] - self._lon0) * rh * math.cos(lat)
+        v_ned = np.array([f["velocities/v-north-fps"], f["velocities/v-east-fps"], f["velocities/v-down-fps"]])
+        x[[S.p, S.q, S.r]] -= _body_from_ned(x[S.phi], x[S.theta], x[S.psi]) @ _transport_rate_ned(v_ned, lat, rh)
         return x
 
     def step(self, u=None) -> np.ndarray:
@@ -284,7 +303,7 @@ class JSBSimPlant:
         f["ic/beta-rad"] = 0.0
         f["ic/gamma-rad"] = 0.0
         f["ic/vt-fps"] = airspeed_ft_s
-        f["ic/p-rad_sec"] = f["ic/q-rad_sec"] = f["ic/r-rad_sec"] = 0.0
+        f["ic/p-rad_sec"] = f["ic/q-rad_sec"] = f["ic/r-rad_sec"] = 0.0  # FGTrim zeroes them anyway
         f.run_ic()
         f["simulation/do_simple_trim"] = TRIM_MODES[mode]
         de = f["fcs/elevator-pos-rad"]
@@ -304,12 +323,12 @@ class JSBSimPlant:
         )
 
 
-def matched_planet_xml(*, radius_ft: float, altitude_ft: float) -> str:
-    """A JSBSim planet: non-rotating sphere, gravity GM/r^2 equal to g0 at ``altitude_ft`` [ft]."""
+def planet_xml(*, radius_ft: float, altitude_ft: float) -> str:
+    """A JSBSim planet: non-rotating sphere of ``radius_ft`` [ft], gravity GM/r^2 = g0 at ``altitude_ft`` [ft]."""
     gm = G0_FT_S2 * (radius_ft + altitude_ft) ** 2
     return (
         '<?xml version="1.0"?>\n'
-        '<planet name="flightsim-matched">\n'
+        '<planet name="flightsim-sphere">\n'
         "  <!-- generated by flightsim.jsbsim_plant: non-rotating sphere, g = g0 at the flight altitude -->\n"
         f'  <semimajor_axis unit="FT"> {radius_ft!r} </semimajor_axis>\n'
         f'  <semiminor_axis unit="FT"> {radius_ft!r} </semiminor_axis>\n'
@@ -318,3 +337,19 @@ def matched_planet_xml(*, radius_ft: float, altitude_ft: float) -> str:
         "  <J2> 0.0 </J2>\n"
         "</planet>\n"
     )
+
+
+def _body_from_ned(phi: float, theta: float, psi: float) -> np.ndarray:
+    """Direction-cosine matrix from north-east-down to body axes (3-2-1 Euler angles [rad])."""
+    cf, sf, ct, st, cp, sp = math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta), math.cos(psi), math.sin(psi)
+    return np.array([
+        [ct * cp, ct * sp, -st],
+        [sf * st * cp - cf * sp, sf * st * sp + cf * cp, sf * ct],
+        [cf * st * cp + sf * sp, cf * st * sp - sf * cp, cf * ct],
+    ])
+
+
+def _transport_rate_ned(v_ned: np.ndarray, lat_rad: float, r_ft: float) -> np.ndarray:
+    """Rotation rate [rad/s] of the local north-east-down frame relative to a spherical Earth of radius r."""
+    vn, ve, _ = v_ned
+    return np.array([ve / r_ft, -vn / r_ft, -ve * math.tan(lat_rad) / r_ft])
