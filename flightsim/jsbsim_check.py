@@ -30,7 +30,7 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from .inputs import Doublet, InputSchedule, Step
-from .jsbsim_plant import JSBSimPlant
+from .jsbsim_plant import JSBSimPlant, quiet_jsbsim
 from .plant import Plant, make_plant
 from .results import SimResult
 from .simulate import SolverOptions, simulate
@@ -214,9 +214,10 @@ def stock_b747_trim(*, altitude_ft: float = PAPER_CONDITION[0], airspeed_ft_s: f
     """
     import jsbsim
 
-    fdm = jsbsim.FGFDMExec(None)
-    fdm.set_debug_level(0)
-    fdm.load_model("B747")
+    with quiet_jsbsim():
+        fdm = jsbsim.FGFDMExec(None)
+        fdm.set_debug_level(0)
+        fdm.load_model("B747")
     fdm.set_dt(1.0 / 120.0)
     fdm["ic/h-sl-ft"] = altitude_ft
     fdm["ic/vt-fps"] = airspeed_ft_s
@@ -249,3 +250,116 @@ def jsbsim_wall_time_s(*, duration_s: float = 200.0, dt_s: float = 1.0 / 120.0) 
     for _ in range(int(round(duration_s / dt_s))):
         jp.step(tj.u)
     return time.perf_counter() - start
+
+
+def earth_effect(case: str = "elevator_doublet", *, duration_s: float = 60.0,
+                 dt_output_s: float = 0.05) -> dict[str, dict[str, float]]:
+    """How much JSBSim's real Earth changes a response: the twin on ``"sphere"`` and ``"wgs84"``
+    against the twin on ``"flat"``, each from its own FGTrim.
+
+    Returns ``{earth: {state: largest |difference of the responses|}}`` (state units) plus
+    ``{"trim_alpha_percent": ...}`` entries per earth.
+    """
+    alt, tas = PAPER_CONDITION
+    runs = {}
+    for earth in ("flat", "sphere", "wgs84"):
+        jp = JSBSimPlant(earth=earth, gravity_altitude_ft=alt)
+        tj = jp.trim(altitude_ft=alt, airspeed_ft_s=tas)
+        runs[earth] = (tj, run_jsbsim(jp, tj.x, InputSchedule(tj.u, CASES[case]), duration_s=duration_s,
+                                      dt_output_s=dt_output_s))
+    t_flat, r_flat = runs["flat"]
+    result = {}
+    for earth in ("sphere", "wgs84"):
+        tj, r = runs[earth]
+        d = {}
+        for name in RESPONSE_STATES:
+            delta = (r[name] - tj.x[S[name]]) - (r_flat[name] - t_flat.x[S[name]])
+            if name in ("phi", "psi"):
+                delta = np.angle(np.exp(1j * delta))
+            d[name] = float(np.max(np.abs(delta)))
+        d["trim_alpha_percent"] = 100.0 * (tj.alpha_rad - t_flat.alpha_rad) / t_flat.alpha_rad
+        d["trim_thrust_percent"] = 100.0 * (tj.thrust_lbf - t_flat.thrust_lbf) / t_flat.thrust_lbf
+        result[earth] = d
+    return result
+
+
+PLOT_STATES = {
+    "elevator_doublet": ("u", "w", "q", "theta", "h"),
+    "aileron_doublet": ("v", "p", "r", "phi", "psi"),
+    "rudder_doublet": ("v", "p", "r", "phi", "psi"),
+    "differential_thrust_step": ("u", "v", "r", "phi", "psi"),
+}
+"""States shown in the overlay plot of each case."""
+
+
+def plot_response(comparison: ResponseComparison, path=None):
+    """Overlay plot of our response (solid) and JSBSim's (dashed), deviations from each trim.
+
+    Returns the matplotlib figure; writes a PNG when ``path`` is given.
+    """
+    import matplotlib
+
+    if path is not None:
+        matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    names = PLOT_STATES[comparison.case]
+    fig, axes = plt.subplots(len(names), 1, figsize=(7.5, 1.7 * len(names)), sharex=True)
+    ours, jsb = comparison.ours, comparison.jsbsim
+    for ax, name in zip(axes, names):
+        unit = ours.units[name]
+        ax.plot(ours.t_s, ours[name] - ours[name][0], "-", lw=1.6, label="flightsim")
+        ax.plot(jsb.t_s, jsb[name] - jsb[name][0], "--", lw=1.2, label="JSBSim twin")
+        ax.set_ylabel(f"d{name} [{unit}]")
+        ax.grid(alpha=0.3)
+        ax.text(0.99, 0.05, f"max diff {comparison.max_difference[name]:.2g} ({100 * comparison.relative[name]:.2g} % of peak)",
+                transform=ax.transAxes, ha="right", va="bottom", fontsize=7)
+    axes[0].legend(loc="upper right", fontsize=8)
+    axes[0].set_title(f"{comparison.case.replace('_', ' ')}: response from trim, 40,000 ft, 774 ft/s")
+    axes[-1].set_xlabel("time [s]")
+    fig.tight_layout()
+    if path is not None:
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+    return fig
+
+
+@dataclass(frozen=True)
+class CheckReport:
+    """Everything ``flightsim jsbsim-check`` reports (see :func:`run_check`)."""
+
+    trims: tuple[TrimComparison, ...]
+    responses: tuple[ResponseComparison, ...]
+    stock_b747: dict
+    earth_effect: dict
+    wall_time_200s_s: float
+
+    def to_dict(self) -> dict:
+        """JSON-ready summary (no time histories)."""
+        return {
+            "trims": [{"altitude_ft": t.altitude_ft, "airspeed_ft_s": t.airspeed_ft_s, "earth": t.earth,
+                       "ours": t.ours, "jsbsim": t.jsbsim, "difference_percent": t.difference_percent}
+                      for t in self.trims],
+            "responses": [{"case": r.case, "duration_s": r.duration_s, "max_difference": r.max_difference,
+                           "peak": r.peak, "relative": r.relative} for r in self.responses],
+            "stock_b747": self.stock_b747,
+            "earth_effect_elevator_doublet": self.earth_effect,
+            "jsbsim_wall_time_200s_at_120Hz_s": self.wall_time_200s_s,
+            "state_units": dict(zip(STATE_NAMES, STATE_UNITS)),
+        }
+
+
+def run_check(*, duration_s: float = 60.0, out_dir=None) -> CheckReport:
+    """Trim comparisons (paper's and second condition, flat and WGS-84 Earth), the four open-loop
+    cases, the stock B747, the Earth effect and JSBSim's wall time; PNG overlays in ``out_dir``."""
+    trims = tuple(compare_trim(altitude_ft=a, airspeed_ft_s=v, earth=e)
+                  for (a, v), e in ((PAPER_CONDITION, "flat"), (SECOND_CONDITION, "flat"), (PAPER_CONDITION, "wgs84")))
+    responses = tuple(compare_response(case, duration_s=duration_s) for case in CASES)
+    if out_dir is not None:
+        from pathlib import Path
+
+        out = Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        for r in responses:
+            plot_response(r, out / f"jsbsim_{r.case}.png")
+    return CheckReport(trims, responses, stock_b747_trim(), earth_effect(duration_s=duration_s), jsbsim_wall_time_s())

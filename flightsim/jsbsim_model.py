@@ -222,8 +222,7 @@ def aircraft_xml(aircraft: Aircraft | str = "transport_747_fc9") -> str:
     _sub(root, "ground_reactions")  # required by JSBSim; no contacts: the aircraft never touches ground
     prop = _sub(root, "propulsion")
     for eng in ac.engines:
-        e = _sub(prop, "engine", file=ZERO_ENGINE_FILE)
-        _location(e, eng.position_ft)
+        e = _sub(prop, "engine", file=ZERO_ENGINE_FILE)  # JSBSim uses the thruster's location only
         th = _sub(e, "thruster", file="direct")
         _location(th, eng.position_ft)
 

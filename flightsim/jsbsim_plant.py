@@ -55,6 +55,7 @@ from __future__ import annotations
 
 import math
 import tempfile
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -163,15 +164,16 @@ class JSBSimPlant:
         g_alt = self.aircraft.reference.altitude_ft if gravity_altitude_ft is None else float(gravity_altitude_ft)
         self.gravity_altitude_ft = g_alt
         self.radius_ft = FLAT_RADIUS_FT if earth == "flat" else EARTH_RADIUS_FT
-        fdm = jsbsim.FGFDMExec(str(self.root.root_dir))
-        fdm.set_debug_level(0)
-        if earth != "wgs84":
-            planet = Path(self._tmp.name) / f"planet_{earth}.xml"
-            planet.write_text(planet_xml(radius_ft=self.radius_ft, altitude_ft=g_alt))
-            if not fdm.load_planet(str(planet), False):
-                raise RuntimeError(f"JSBSim could not load the planet file {planet}")
-        if not fdm.load_model(self.root.model_name):
-            raise RuntimeError(f"JSBSim could not load the generated model {self.root.aircraft_xml}")
+        with quiet_jsbsim():
+            fdm = jsbsim.FGFDMExec(str(self.root.root_dir))
+            fdm.set_debug_level(0)
+            if earth != "wgs84":
+                planet = Path(self._tmp.name) / f"planet_{earth}.xml"
+                planet.write_text(planet_xml(radius_ft=self.radius_ft, altitude_ft=g_alt))
+                if not fdm.load_planet(str(planet), False):
+                    raise RuntimeError(f"JSBSim could not load the planet file {planet}")
+            if not fdm.load_model(self.root.model_name):
+                raise RuntimeError(f"JSBSim could not load the generated model {self.root.aircraft_xml}")
         fdm["simulation/gravity-model"] = 1 if earth == "wgs84" else 0  # 0: GM/r^2, 1: WGS-84 with J2
         for prop in _INTEGRATOR_PROPERTIES:
             fdm[prop] = INTEGRATORS[integrator]
@@ -321,6 +323,20 @@ class JSBSimPlant:
             alpha_rad=out["alpha"], theta_rad=x[S.theta], elevator_rad=de, throttle=0.5 * (thr[0] + thr[1]),
             thrust_lbf=out["thrust_left"] + out["thrust_right"], x=x, u=u,
         )
+
+
+@contextmanager
+def quiet_jsbsim(level=jsbsim.LogLevel.FATAL):
+    """Silence JSBSim's console messages below ``level`` (banner, loading notes) inside the block.
+
+    JSBSim's logger is per thread; the previous one is restored on exit.
+    """
+    previous = jsbsim.get_logger()
+    jsbsim.set_logger(jsbsim.DefaultLogger(level))
+    try:
+        yield
+    finally:
+        jsbsim.set_logger(previous)
 
 
 def planet_xml(*, radius_ft: float, altitude_ft: float) -> str:

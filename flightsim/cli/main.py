@@ -11,9 +11,9 @@ from __future__ import annotations
 import argparse
 import sys
 
-from . import demo, info
+from . import demo, info, jsbsim_check
 
-SUBCOMMANDS = [info, demo]
+SUBCOMMANDS = [info, demo, jsbsim_check]
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -1,0 +1,62 @@
+"""``flightsim jsbsim-check``: cross-check the plant against its JSBSim twin (:mod:`flightsim.jsbsim_check`)."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+from ..units import DEG_PER_RAD
+
+
+def register(sub) -> None:
+    p = sub.add_parser("jsbsim-check", help="trim and fly the transport in flightsim and in JSBSim, and compare")
+    p.add_argument("--json", action="store_true", help="print the report as JSON instead of text")
+    p.add_argument("--out", metavar="DIR", default=None,
+                   help="write overlay plots (PNG), the report (JSON) and the generated JSBSim model into DIR")
+    p.add_argument("--duration", type=float, default=60.0, metavar="S", help="length of each open-loop run [s] (default 60)")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from ..jsbsim_check import run_check
+    from ..jsbsim_model import write_jsbsim_root
+
+    if not (args.duration > 0 and math.isfinite(args.duration)):
+        raise ValueError(f"--duration {args.duration}: expected a positive number of seconds")
+    report = run_check(duration_s=args.duration, out_dir=args.out)
+    data = report.to_dict()
+    if args.out is not None:
+        out = Path(args.out)
+        (out / "jsbsim_check.json").write_text(json.dumps(data, indent=2, default=float))
+        write_jsbsim_root(out / "jsbsim_root")
+    print(json.dumps(data, indent=2, default=float) if args.json else text_report(report))
+    return 0
+
+
+def text_report(report) -> str:
+    """Human-readable summary of a :class:`~flightsim.jsbsim_check.CheckReport`."""
+    lines = ["Trim: flightsim vs JSBSim twin (FGTrim), difference in % of flightsim"]
+    for t in report.trims:
+        lines.append(f"  {t.altitude_ft:,.0f} ft {t.airspeed_ft_s:g} ft/s, JSBSim earth '{t.earth}'")
+        for key, label, scale, unit in (("alpha_rad", "alpha", DEG_PER_RAD, "deg"), ("theta_rad", "theta", DEG_PER_RAD, "deg"),
+                                        ("elevator_rad", "elevator", DEG_PER_RAD, "deg"), ("thrust_lbf", "thrust", 1.0, "lbf")):
+            lines.append(f"    {label:9s} {t.ours[key] * scale:12.6g} {t.jsbsim[key] * scale:12.6g} {unit:4s}"
+                         f"  {t.difference_percent[key]:+.4f} %")
+    lines.append("Open-loop responses (60 s unless --duration): largest |difference|, and as % of flightsim's peak")
+    for r in report.responses:
+        lines.append(f"  {r.case}")
+        for name, d in r.max_difference.items():
+            lines.append(f"    {name:6s} {d:10.3g}  peak {r.peak[name]:10.3g}  {100 * r.relative[name]:8.3g} %")
+    b = report.stock_b747
+    if b.get("trimmed"):
+        lines.append(f"Stock JSBSim B747 ({b['engines']} engines, {b['weight_lbf']:,.0f} lbf): alpha "
+                     f"{b['alpha_rad'] * DEG_PER_RAD:.3f} deg, elevator {b['elevator_rad'] * DEG_PER_RAD:.3f} deg, "
+                     f"thrust {b['thrust_lbf']:,.0f} lbf")
+    else:
+        lines.append(f"Stock JSBSim B747: trim failed: {b.get('error')}")
+    lines.append("JSBSim twin on a real-size Earth vs the flat planet (elevator doublet, largest |difference|)")
+    for earth, d in report.earth_effect.items():
+        lines.append(f"  {earth:7s} " + "  ".join(f"{k} {v:.3g}" for k, v in d.items()))
+    lines.append(f"JSBSim wall time for 200 s at 120 Hz: {report.wall_time_200s_s:.2f} s")
+    return "\n".join(lines)
