@@ -26,7 +26,7 @@ def summary(ac) -> str:
         f"  data file     {ac.source_file}",
         f"  sources       {ac.sources_file or '(no sources file)'}",
         "mass and inertia (body axes, Ixz = +integral x z dm)",
-        f"  mass          {m.mass_slug:,.1f} slug  (weight {m.mass_slug * G0_FT_S2:,.0f} lbf at g0)",
+        f"  mass          {m.mass_slug:,.6g} slug  (weight {m.mass_slug * G0_FT_S2:,.6g} lbf at g0)",
         f"  Ixx Iyy Izz   {m.Ixx_slug_ft2:.4g}  {m.Iyy_slug_ft2:.4g}  {m.Izz_slug_ft2:.4g} slug ft^2",
         f"  Ixz           {m.Ixz_slug_ft2:.4g} slug ft^2",
         "geometry",
