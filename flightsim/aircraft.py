@@ -15,9 +15,9 @@ File format (see ``aircraft_data/transport_747_fc9.toml`` for a full example and
   (variable - reference value of the variable)
 - ``[[engines]]`` (optional): ``name``, ``x_ft``, ``y_ft``, ``z_ft``, ``incidence_deg``,
   ``thrust_max_lbf``, ``density_exponent``; the first engine is the left one, the second the right
-- ``[actuators.NAME]`` (optional), NAME in :data:`ACTUATOR_INPUTS`: ``min_deg``, ``max_deg`` and
-  optional ``rate_max_deg_s`` for surfaces; ``min``, ``max`` and optional ``rate_max_per_s`` for
-  throttles
+- ``[actuators.NAME]`` (optional), NAME in :data:`ACTUATOR_INPUTS`: ``min_deg``, ``max_deg`` for
+  surfaces, ``min``, ``max`` for throttles; optionally a rate-limited first-order lag, given by both
+  ``rate_max_deg_s`` (``rate_max_per_s`` for throttles) and ``time_constant_s``
 
 Every problem raises :class:`AircraftDataError`, naming the file, the key, the value and what was
 expected.
@@ -133,6 +133,7 @@ class ActuatorLimits:
     minimum: float
     maximum: float
     rate_max_per_s: float | None = None
+    time_constant_s: float | None = None
 
 
 @dataclass(frozen=True)
@@ -343,12 +344,15 @@ class _Reader:
                 lo_key, hi_key, rate_key, scale = "min", "max", "rate_max_per_s", 1.0
             else:
                 lo_key, hi_key, rate_key, scale = "min_deg", "max_deg", "rate_max_deg_s", RAD_PER_DEG
-            self.table(spec, key, {lo_key, hi_key, rate_key}, {lo_key, hi_key})
+            self.table(spec, key, {lo_key, hi_key, rate_key, "time_constant_s"}, {lo_key, hi_key})
             lo, hi = self.number(spec, key, lo_key), self.number(spec, key, hi_key)
             if lo > hi:
                 self.fail(f"{key}.{lo_key}", lo, f"a minimum <= the maximum {hi_key} = {hi}")
             rate = self.number(spec, key, rate_key, positive=True) * scale if rate_key in spec else None
-            limits[ACTUATOR_INPUTS[name]] = ActuatorLimits(name, ACTUATOR_INPUTS[name], lo * scale, hi * scale, rate)
+            tau = self.number(spec, key, "time_constant_s", positive=True) if "time_constant_s" in spec else None
+            if (rate is None) != (tau is None):
+                self.fail(key, spec, f"both {rate_key} and time_constant_s (a rate-limited first-order lag) or neither")
+            limits[ACTUATOR_INPUTS[name]] = ActuatorLimits(name, ACTUATOR_INPUTS[name], lo * scale, hi * scale, rate, tau)
         return limits
 
 

@@ -46,6 +46,7 @@ def write(tmp_path: Path, text: str) -> Path:
     (lambda s: s.replace("min_deg = -25.0", "min_deg = 30.0"), "actuators.rudder.min_deg", "<= the maximum"),
     (lambda s: s.replace("[aerodynamics.CL]", "[aerodynamics.CL]\nspeed = 1.0"), "aerodynamics.CL.speed", "no such key"),
     (lambda s: s.replace("[actuators.rudder]", "[actuators.spoiler]"), "actuators.spoiler", "no such key"),
+    (lambda s: s.replace("rate_max_deg_s = 50.0\n", ""), "actuators.rudder", "both rate_max_deg_s and time_constant_s"),
 ])
 def test_bad_data_names_file_key_value_and_expectation(tmp_path, edit, key, expected):
     path = write(tmp_path, edit(GOOD))

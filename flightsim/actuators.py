@@ -1,0 +1,109 @@
+"""Actuator models: position limits, and rate-limited first-order lags where the aircraft data gives them.
+
+An actuator turns a commanded position (plant input units, :mod:`flightsim.state`) into the position
+the surface or engine actually has. Position limits always apply (a command beyond a limit is held
+at the limit). Actuators whose data give ``rate_max`` and ``time_constant_s`` are dynamic: their
+position is a state, with
+
+    delta-dot = clip((clip(command, min, max) - delta) / time_constant, -rate_max, +rate_max)   (1)
+
+so the surface follows the command with a first-order lag and never moves faster than its rate
+limit. The model is pure: the dynamic positions are states the simulation runner integrates along
+with the plant. Failures (:mod:`flightsim.failures`) act on the positions this model produces.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .aircraft import Aircraft
+from .state import INPUT_NAMES, N_INPUTS
+
+
+@dataclass(frozen=True, eq=False)
+class Actuators:
+    """Limits and lags of the six plant inputs.
+
+    Attributes
+    ----------
+    minimum, maximum : ndarray, shape (6,)
+        Position limits in plant input units (rad or throttle fraction); +-inf where none.
+    rate_max : ndarray, shape (6,)
+        Rate limit [unit/s] of each dynamic actuator (inf for direct ones).
+    time_constant_s : ndarray, shape (6,)
+        Lag time constant [s] of each dynamic actuator (0 for direct ones).
+    """
+
+    minimum: np.ndarray
+    maximum: np.ndarray
+    rate_max: np.ndarray
+    time_constant_s: np.ndarray
+
+    def __post_init__(self):
+        for name in ("minimum", "maximum", "rate_max", "time_constant_s"):
+            value = np.asarray(getattr(self, name), dtype=float)
+            if value.shape != (N_INPUTS,):
+                raise ValueError(f"Actuators.{name} has shape {value.shape}; expected ({N_INPUTS},)")
+            object.__setattr__(self, name, value)
+        bad = np.flatnonzero(self.minimum > self.maximum)
+        if bad.size:
+            i = int(bad[0])
+            raise ValueError(f"actuator {INPUT_NAMES[i]!r}: minimum {self.minimum[i]} > maximum {self.maximum[i]}")
+        object.__setattr__(self, "dynamic", np.flatnonzero(self.time_constant_s > 0))
+
+    @classmethod
+    def from_aircraft(cls, aircraft: Aircraft, *, dynamics: bool = True) -> "Actuators":
+        """Actuators of an aircraft's data; ``dynamics=False`` keeps the position limits only."""
+        lo, hi = np.full(N_INPUTS, -math.inf), np.full(N_INPUTS, math.inf)
+        rate, tau = np.full(N_INPUTS, math.inf), np.zeros(N_INPUTS)
+        for lim in aircraft.actuators.values():
+            i = INPUT_NAMES.index(lim.input_name)
+            lo[i], hi[i] = lim.minimum, lim.maximum
+            if dynamics and lim.time_constant_s is not None:
+                rate[i], tau[i] = lim.rate_max_per_s, lim.time_constant_s
+        return cls(lo, hi, rate, tau)
+
+    @classmethod
+    def ideal(cls) -> "Actuators":
+        """No limits and no lag: effective position = command (the paper's linear plant)."""
+        inf = np.full(N_INPUTS, math.inf)
+        return cls(-inf, inf, inf, np.zeros(N_INPUTS))
+
+    @property
+    def n_states(self) -> int:
+        """Number of dynamic actuators (their positions are states)."""
+        return int(self.dynamic.size)
+
+    @property
+    def state_names(self) -> tuple[str, ...]:
+        """Names of the actuator states, ``act_<input>``."""
+        return tuple(f"act_{INPUT_NAMES[i]}" for i in self.dynamic)
+
+    def initial_state(self, command) -> np.ndarray:
+        """Dynamic actuators at rest at the (limited) command."""
+        return self.limit(command)[self.dynamic]
+
+    def limit(self, command) -> np.ndarray:
+        """Command held within the position limits."""
+        return np.minimum(np.maximum(command, self.minimum), self.maximum)
+
+    def positions(self, command, state) -> np.ndarray:
+        """Actual positions: the limited command for direct actuators, the state for dynamic ones."""
+        u = self.limit(command)
+        u[self.dynamic] = state
+        return u
+
+    def derivatives(self, command, state) -> np.ndarray:
+        """Rates of the dynamic actuators, eq. (1) of this module."""
+        d = self.dynamic
+        target = self.limit(command)[d]
+        rate = (target - state) / self.time_constant_s[d]
+        return np.clip(rate, -self.rate_max[d], self.rate_max[d])
+
+    def at_limit(self, positions, tolerance: float = 1e-9) -> np.ndarray:
+        """Which inputs sit at a position limit (within ``tolerance`` in their unit)."""
+        positions = np.asarray(positions)
+        return (positions <= self.minimum + tolerance) | (positions >= self.maximum - tolerance)
