@@ -18,8 +18,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Callable
-
 import numpy as np
 
 from .aircraft import AERO_COEFFICIENTS, AERO_VARIABLES, Aircraft, load_aircraft
@@ -75,14 +73,22 @@ class Plant:
         aero = ac.aerodynamics
         if aero is not None:
             ref = ac.reference
-            refs = np.zeros(len(AERO_VARIABLES))
-            refs[AERO_VARIABLES.index("alpha")] = ref.alpha_rad
-            refs[AERO_VARIABLES.index("mach")] = ref.mach
-            consts["_aero_ref_vars"] = refs
-            consts["_aero_ref"] = np.array([aero.derivative(c, "ref") for c in AERO_COEFFICIENTS])
-            consts["_aero_d"] = np.array([[aero.derivative(c, v) for v in AERO_VARIABLES] for c in AERO_COEFFICIENTS])
-            consts["_aero_ad"] = consts["_aero_d"][:, AERO_VARIABLES.index("alpha_dot")].copy()
-            consts["_aero_d"][:, AERO_VARIABLES.index("alpha_dot")] = 0.0
+            ref_values = {"alpha": ref.alpha_rad, "mach": ref.mach}
+            # per coefficient: (reference value, ((variable index, derivative), ...) nonzero terms only)
+            terms, alpha_dot_terms = [], []
+            for c in AERO_COEFFICIENTS:
+                const = aero.derivative(c, "ref")
+                pairs = []
+                for i, v in enumerate(AERO_VARIABLES):
+                    d = aero.derivative(c, v)
+                    if d == 0.0 or v == "alpha_dot":
+                        continue
+                    const -= d * ref_values.get(v, 0.0)  # expansion about the reference value
+                    pairs.append((i, d))
+                terms.append((const, tuple(pairs)))
+                alpha_dot_terms.append(aero.derivative(c, "alpha_dot"))
+            consts["_aero_terms"] = tuple(terms)
+            consts["_aero_ad"] = tuple(alpha_dot_terms)
         if ac.engines:
             if ac.reference is None:
                 raise ValueError(f"aircraft {ac.name!r} has engines but no [reference]: thrust lapse needs a reference density")
@@ -94,11 +100,11 @@ class Plant:
     # ------------------------------------------------------------------ public API
     def derivatives(self, t: float, x, u) -> np.ndarray:
         """State derivative xdot = f(t, x, u) (units of :mod:`flightsim.state` per second)."""
-        return self._evaluate(x, u)[0]
+        return np.array(self._evaluate(x, u, False))
 
     def outputs(self, t: float, x, u) -> dict[str, float]:
         """Named outputs at (x, u); names and units in :data:`OUTPUT_UNITS`."""
-        return self._evaluate(x, u)[1]
+        return self._evaluate(x, u, True)
 
     def thrust_max_lbf(self, altitude_ft: float) -> tuple[float, ...]:
         """Maximum thrust of each engine [lbf] at ``altitude_ft`` (standard atmosphere)."""
@@ -109,9 +115,10 @@ class Plant:
     def _atm_alt(self, h: float) -> float:
         return h if self.atmosphere_altitude_ft is None else self.atmosphere_altitude_ft
 
-    def _evaluate(self, x, u):
-        ub, v, w, p, q, r, phi, theta, psi, _xn, _ye, h = (float(e) for e in x)
-        de, dtl, dtr, dal, dar, dr = (float(e) for e in u)
+    def _evaluate(self, x, u, want_outputs: bool):
+        """The right-hand side; with ``want_outputs`` the dict of named outputs instead of xdot."""
+        ub, v, w, p, q, r, phi, theta, psi, _xn, _ye, h = x.tolist() if hasattr(x, "tolist") else x
+        de, dtl, dtr, dal, dar, dr = u.tolist() if hasattr(u, "tolist") else u
         ac = self.aircraft
         m, g = self._m, self._g(h)
         _T, _p, rho, a = atmosphere_scalar(self._atm_alt(h))
@@ -133,9 +140,13 @@ class Plant:
                 hb, hc = geo.span_ft / (2 * vt), geo.chord_ft / (2 * vt)
             else:
                 hb = hc = 0.0
-            variables = np.array([alpha, beta, 0.0, p * hb, q * hc, r * hb, vt / a, de, dal, dar, dr])
-            coeff0 = self._aero_ref + self._aero_d @ (variables - self._aero_ref_vars)
-            coeff_ad = self._aero_ad * hc  # d(coefficient)/d(alpha_dot [rad/s])
+            variables = (alpha, beta, 0.0, p * hb, q * hc, r * hb, vt / a, de, dal, dar, dr)
+            coeff0 = []
+            for const, pairs in self._aero_terms:
+                for i, d in pairs:
+                    const += d * variables[i]
+                coeff0.append(const)
+            coeff_ad = [d * hc for d in self._aero_ad]  # d(coefficient)/d(alpha_dot [rad/s])
             qs = qbar * geo.wing_area_ft2
             sa, ca = math.sin(alpha), math.cos(alpha)
             X0, Y0, Z0, L0, M0, N0 = _body_loads(coeff0, qs, sa, ca, geo)
@@ -188,21 +199,21 @@ class Plant:
         yedot = (ub * cth * sps + v * (sph * sth * sps + cph * cps) + w * (cph * sth * sps - sph * cps))
         hdot = ub * sth - v * sph * cth - w * cph * cth
 
-        xdot = np.array([udot, vdot, wdot, pdot, qdot, rdot, phidot, thetadot, psidot, xndot, yedot, hdot])
+        if not want_outputs:
+            return (udot, vdot, wdot, pdot, qdot, rdot, phidot, thetadot, psidot, xndot, yedot, hdot)
         if coeff0 is None:
-            coeffs = np.zeros(6)
+            coeffs = [0.0] * 6
         else:
-            coeffs = coeff0 + coeff_ad * alpha_dot
-        out = {
+            coeffs = [c0 + ca * alpha_dot for c0, ca in zip(coeff0, coeff_ad)]
+        return {
             "alpha": alpha, "beta": beta, "alpha_dot": alpha_dot, "airspeed": vt, "mach": vt / a,
             "qbar": qbar, "density": rho, "gravity": g,
             "thrust_left": thrust[0], "thrust_right": thrust[1],
             "X_aero": X0 + Xa * alpha_dot, "Y_aero": Y0 + Ya * alpha_dot, "Z_aero": Z0 + Za * alpha_dot,
             "L_aero": L0 + La * alpha_dot, "M_aero": M0 + Ma * alpha_dot, "N_aero": N0 + Na * alpha_dot,
             "X_thrust": FXt, "Z_thrust": FZt, "L_thrust": Lt, "M_thrust": Mt, "N_thrust": Nt,
-            **dict(zip(AERO_COEFFICIENTS, coeffs.tolist())),
+            **dict(zip(AERO_COEFFICIENTS, coeffs)),
         }
-        return xdot, out
 
 
 def _body_loads(c, qs, sa, ca, geo, with_ref=True):
@@ -219,5 +230,3 @@ def make_plant(aircraft: str | Aircraft = "transport_747_fc9", **options) -> Pla
         aircraft = load_aircraft(aircraft)
     return Plant(aircraft, **options)
 
-
-Derivatives = Callable[[float, np.ndarray, np.ndarray], np.ndarray]
