@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .aircraft import Aircraft
-from .state import INPUT_NAMES, N_INPUTS
+from .state import INPUT_NAMES, INPUT_UNITS, N_INPUTS, STATE_NAMES, STATE_UNITS
 
 
 @dataclass(frozen=True, eq=False)
@@ -107,3 +107,53 @@ class Actuators:
         """Which inputs sit at a position limit (within ``tolerance`` in their unit)."""
         positions = np.asarray(positions)
         return (positions <= self.minimum + tolerance) | (positions >= self.maximum - tolerance)
+
+
+@dataclass(frozen=True, eq=False)
+class ActuatedPlant:
+    """A plant behind its actuators: state ``[plant state (12), dynamic actuator positions]``.
+
+    ``derivatives(t, x, u_command)`` takes actuator *commands*; the plant sees the positions the
+    actuators reach (:meth:`Actuators.positions`). With no dynamic actuators the state is the plant's
+    own and only the position limits act. Failures (:mod:`flightsim.failures`) are applied by the
+    runner to the command, upstream of this model: a jammed surface is held at its failed position
+    through its servo, which reaches it within a few time constants (0.05 s for the 747 data).
+    """
+
+    plant: object
+    actuators: Actuators
+
+    @property
+    def n_plant_states(self) -> int:
+        return len(STATE_NAMES)
+
+    @property
+    def state_names(self) -> tuple[str, ...]:
+        return STATE_NAMES + self.actuators.state_names
+
+    @property
+    def state_units(self) -> tuple[str, ...]:
+        return STATE_UNITS + tuple(INPUT_UNITS[i] for i in self.actuators.dynamic)
+
+    input_names = INPUT_NAMES
+    input_units = INPUT_UNITS
+
+    def initial_state(self, x_plant, u_command) -> np.ndarray:
+        """Plant state with the actuators at rest at ``u_command``."""
+        return np.concatenate([np.asarray(x_plant, dtype=float), self.actuators.initial_state(u_command)])
+
+    def positions(self, x, u_command) -> np.ndarray:
+        """Actuator positions (the plant's effective input) at state ``x`` under ``u_command``."""
+        return self.actuators.positions(u_command, x[len(STATE_NAMES):])
+
+    def derivatives(self, t: float, x, u_command) -> np.ndarray:
+        n = len(STATE_NAMES)
+        xp, xa = x[:n], x[n:]
+        dxp = self.plant.derivatives(t, xp, self.actuators.positions(u_command, xa))
+        if not self.actuators.n_states:
+            return dxp
+        return np.concatenate([dxp, self.actuators.derivatives(u_command, xa)])
+
+    def outputs(self, t: float, x, u_command) -> dict[str, float]:
+        n = len(STATE_NAMES)
+        return self.plant.outputs(t, x[:n], self.actuators.positions(u_command, x[n:]))

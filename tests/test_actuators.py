@@ -74,3 +74,25 @@ def test_ideal_actuators_pass_commands_through():
 def test_inconsistent_limits_are_refused():
     with pytest.raises(ValueError, match="actuator 'dr': minimum 1.0 > maximum -1.0"):
         Actuators(np.array([0, 0, 0, 0, 0, 1.0]), np.array([0, 0, 0, 0, 0, -1.0]), np.full(6, math.inf), np.zeros(6))
+
+
+def test_actuated_plant_feeds_the_plant_the_actuator_positions(transport):
+    from flightsim.actuators import ActuatedPlant
+    from flightsim.state import S
+
+    act = Actuators.from_aircraft(transport.aircraft)
+    plant = ActuatedPlant(transport, act)
+    x_p = np.zeros(12)
+    x_p[S.u], x_p[S.w], x_p[S.theta], x_p[S.h] = 771.5, 62.1, 0.08, 40000.0
+    hold = pack_input(dtl=0.8, dtr=0.8)
+    x = plant.initial_state(x_p, hold)
+    command = pack_input(de=1.0, dtl=2.0, dtr=0.8)  # beyond the elevator and throttle limits
+    xdot = plant.derivatives(0.0, x, command)
+    # the plant sees the servo positions (at rest at the old command), not the new command...
+    seen = act.positions(command, x[12:])
+    assert_allclose(xdot[:12], transport.derivatives(0.0, x_p, seen))
+    assert seen[U.de] == 0.0 and seen[U.dtl] == 1.0  # elevator servo still at rest; throttle direct, limited
+    # ...and the elevator servo moves toward the limited command at its rate limit
+    k = act.state_names.index("act_de")
+    assert xdot[12 + k] == pytest.approx(37 * RAD_PER_DEG)
+    assert plant.state_names[12:] == act.state_names
