@@ -11,9 +11,9 @@ from __future__ import annotations
 import argparse
 import sys
 
-from . import info
+from . import info, linearize, trim
 
-SUBCOMMANDS = [info]
+SUBCOMMANDS = [info, trim, linearize]
 
 
 def build_parser() -> argparse.ArgumentParser:
