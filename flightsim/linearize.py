@@ -25,7 +25,7 @@ import numpy as np
 from .coordinates import (PAPER_INPUT_NAMES, PAPER_INPUT_UNITS, PAPER_STATE_NAMES, PAPER_STATE_UNITS,
                           PaperCoordinates)
 from .plant import Plant
-from .state import INPUT_NAMES, INPUT_UNITS, N_INPUTS, N_STATES, STATE_NAMES, STATE_UNITS, S, U
+from .state import INPUT_NAMES, INPUT_UNITS, N_INPUTS, N_STATES, STATE_NAMES, STATE_UNITS, S
 
 RELATIVE_STEP = float(np.finfo(float).eps) ** (1.0 / 3.0)
 """Relative central-difference step (eps^(1/3) = 6.06e-6)."""

@@ -15,7 +15,7 @@ from numpy.testing import assert_allclose
 from scipy.integrate import solve_ivp
 from scipy.linalg import expm
 
-from flightsim.coordinates import PAPER_STATE_NAMES, PaperCoordinates
+from flightsim.coordinates import PAPER_STATE_NAMES
 from flightsim.linearize import RELATIVE_STEP, flight_modes, jacobians, linearize
 from flightsim.plant import Plant, make_plant
 from flightsim.state import N_INPUTS, S, U, pack_input, pack_state
