@@ -66,7 +66,8 @@ def compute():
     dev = sol.y - tp.x[:, None]
     dev[S.x_north] -= 774.0 * sol.t  # straight level flight: x_north = V t
     lift = _lift_budget(plant, tp)
-    return {"plant": plant, "trim": tp, "model": model, "lift": lift, "rows": rows, "modes": modes, "hold_dev": np.abs(dev).max(axis=1)}
+    asym = _asymmetric(plant)
+    return {"plant": plant, "trim": tp, "model": model, "lift": lift, "asym": asym, "rows": rows, "modes": modes, "hold_dev": np.abs(dev).max(axis=1)}
 
 
 def _lift_budget(plant, tp):
@@ -80,6 +81,37 @@ def _lift_budget(plant, tp):
     cl_elevator = ac.aerodynamics.derivative("CL", "elevator") * tp.u[U.de]
     return {"qbar": out["qbar"], "cl_weight": weight / qs, "cl_thrust": cl_thrust, "cl_elevator": cl_elevator,
             "cl_alpha_part": weight / qs - cl_thrust - cl_elevator}
+
+
+ASYMMETRIC_CASES = (
+    ("rudder held at 0.5 deg", {"hold": {"dr": 0.5}}),
+    ("rudder held at 2 deg", {"hold": {"dr": 2.0}}),
+    ("rudder held at 2 deg, wings level, sideslip free", {"hold": {"dr": 2.0}, "sideslip_deg": None, "bank_deg": 0.0}),
+    ("rudder held at 2 deg, sideslip 0.8 deg", {"hold": {"dr": 2.0}, "sideslip_deg": 0.8}),
+    ("left throttle held at 0.7", {"hold": {"dtl": 0.7}}),
+    ("left throttle held at 0 (engines of one wing idle)", {"hold": {"dtl": 0.0}}),
+    ("right aileron held at 0", {"hold": {"dar": 0.0}}),
+)
+
+
+def _asymmetric(plant):
+    """Asymmetric trims at 40,000 ft / 774 ft/s (holds in deg, throttles as fractions)."""
+    from flightsim.trim import TrimError
+    from flightsim.units import RAD_PER_DEG
+
+    out = []
+    for label, case in ASYMMETRIC_CASES:
+        hold = {k: (v if k in ("dtl", "dtr") else v * RAD_PER_DEG) for k, v in case["hold"].items()}
+        beta = case.get("sideslip_deg", 0.0)
+        bank = case.get("bank_deg")
+        kw = {"sideslip_rad": None if beta is None else beta * RAD_PER_DEG,
+              "bank_rad": None if bank is None else bank * RAD_PER_DEG}
+        try:
+            out.append((label, trim(plant, hold=hold, **kw), None))
+        except TrimError as exc:
+            lim = str(exc).split("; ")[-1] if " limit " in str(exc).split("; ")[-1] else ""
+            out.append((label, exc.best, lim.replace(" (units: rad, throttle fraction)", "")))
+    return out
 
 
 def _z(v, fmt=".4f"):
@@ -129,6 +161,28 @@ def render(res) -> str:
              "phi": "rad", "theta": "rad", "psi": "rad", "x_north": "ft (minus V t)", "y_east": "ft", "h": "ft"}
     lines += [f"| {s_.name} | {res['hold_dev'][s_]:.1e} {units[s_.name]} |" for s_ in S]
     lines += [
+        "",
+        "## Asymmetric trims (40,000 ft, 774 ft/s, straight flight)",
+        "",
+        "Held actuators and what the solver frees (module docstring of `flightsim/trim.py`); angles in deg.",
+        "",
+        "| case | trim? | beta | phi | elevator | ailerons (each) | rudder | throttles L / R |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for label, pt, lim in res["asym"]:
+        q = pt.summary()
+        status = "yes" if lim is None else f"no ({lim})"
+        lines.append(f"| {label} | {status} | {q['beta_deg']:.3f} | {q['phi_deg']:.3f} | {q['elevator_deg']:.3f} | "
+                     f"{q['aileron_left_deg']:.3f} / {q['aileron_right_deg']:.3f} | {q['rudder_deg']:.3f} | "
+                     f"{q['throttle_left']:.4f} / {q['throttle_right']:.4f} |")
+    lines += [
+        "",
+        "With this data a rudder stuck at 2 deg has no zero-sideslip trim (the yaw it makes needs about",
+        "15,000 lbf of thrust difference, more than the engines have left at 40,000 ft) and no wings-level",
+        "one (sideslip and differential thrust together still leave the left throttle at full; sideslip",
+        "alone would need about 29 deg of aileron, Cl_da = 0.0136 being small), but a banked trim exists at",
+        "0.8 deg of sideslip. The 'no' rows show the best point found. One wing's engines cannot hold",
+        "40,000 ft at 774 ft/s (24,000 lbf available, about 40,000 lbf of drag).",
         "",
         "## A and B beside Bryson's (paper form: ft/s, crad, crad/s; throttle as thrust per unit mass)",
         "",
