@@ -11,9 +11,9 @@ from __future__ import annotations
 import argparse
 import sys
 
-from . import demo, info
+from . import demo, info, linearize, trim
 
-SUBCOMMANDS = [info, demo]
+SUBCOMMANDS = [info, trim, linearize, demo]
 
 
 def build_parser() -> argparse.ArgumentParser:
