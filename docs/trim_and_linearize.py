@@ -6,6 +6,8 @@ that the numbers in the Markdown file are the ones this script computes now.
 
 from __future__ import annotations
 
+import re
+
 import sys
 from pathlib import Path
 
@@ -240,7 +242,8 @@ def render(res) -> str:
         "printed matrix puts at -0.68).",
         "",
     ]
-    return "\n".join(lines)
+    # a value that rounds to zero prints without a sign, so the table does not flip with round-off
+    return re.sub(r"-(0\.0+)(?![0-9])", r"\1", "\n".join(lines))
 
 
 def _fmt_root(t):
