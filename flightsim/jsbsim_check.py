@@ -1,6 +1,6 @@
 """Cross-check of flightsim's plant against JSBSim flying the same aircraft.
 
-:func:`compare_trim` trims both simulators in level flight and compares alpha, theta, elevator and
+:func:`compare_trim` trims both simulators in level flight (ours with :func:`flightsim.trim.trim`) and compares alpha, theta, elevator and
 thrust; :func:`compare_response` flies the same open-loop input in both from their own trims and
 reports, per state, the largest difference of the two responses (deviations from each one's trim
 path), absolute and relative to the peak of our response; :func:`run_check` does it all for the
@@ -27,14 +27,14 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.optimize import least_squares
 
 from .inputs import Doublet, InputSchedule, Step
 from .jsbsim_plant import JSBSimPlant, quiet_jsbsim
-from .plant import Plant, make_plant
+from .plant import make_plant
 from .results import SimResult
 from .simulate import SolverOptions, simulate
-from .state import INPUT_NAMES, INPUT_UNITS, N_INPUTS, N_STATES, STATE_NAMES, STATE_UNITS, S, U
+from .state import INPUT_NAMES, INPUT_UNITS, STATE_NAMES, STATE_UNITS, S, U
+from .trim import trim as trim_ours
 from .units import RAD_PER_DEG
 
 PAPER_CONDITION = (40000.0, 774.0)
@@ -62,48 +62,6 @@ differential-thrust step of +-5 % of maximum thrust at t = 1 s."""
 
 
 @dataclass(frozen=True)
-class LevelTrim:
-    """A level-flight trim of our plant: state ``x`` (12,) and input ``u`` (6,), our units."""
-
-    x: np.ndarray
-    u: np.ndarray
-
-
-def trim_ours(plant: Plant, *, altitude_ft: float, airspeed_ft_s: float) -> LevelTrim:
-    """Level, wings-level trim of our plant (eq. II.9-II.11), equal throttles, zero lateral inputs.
-
-    Uses :func:`flightsim.trim.trim` when that module exists; until then a small local solver
-    (temporary: solves u-dot = w-dot = q-dot = 0 for alpha, elevator and throttle with
-    theta = alpha, i.e. flight-path angle 0).
-    """
-    try:
-        from .trim import trim as project_trim  # issue 3; not on main when this module was written
-    except ImportError:
-        project_trim = None
-    if project_trim is not None:
-        tp = project_trim(plant, altitude_ft=altitude_ft, airspeed_ft_s=airspeed_ft_s)
-        return LevelTrim(np.asarray(tp.x, dtype=float), np.asarray(tp.u, dtype=float))
-
-    def pack(z):
-        alpha, de, thr = z
-        x = np.zeros(N_STATES)
-        x[S.u], x[S.w] = airspeed_ft_s * math.cos(alpha), airspeed_ft_s * math.sin(alpha)
-        x[S.theta], x[S.h] = alpha, altitude_ft
-        u = np.zeros(N_INPUTS)
-        u[U.de], u[U.dtl], u[U.dtr] = de, thr, thr
-        return x, u
-
-    def residual(z):
-        xdot = plant.derivatives(0.0, *pack(z))
-        return [xdot[S.u] / airspeed_ft_s, xdot[S.w] / airspeed_ft_s, xdot[S.q]]
-
-    sol = least_squares(residual, [plant.aircraft.reference.alpha_rad, 0.0, 0.5], xtol=1e-15, ftol=1e-15, gtol=1e-15)
-    if max(abs(r) for r in sol.fun) > 1e-10:
-        raise ValueError(f"level trim at {altitude_ft} ft, {airspeed_ft_s} ft/s did not converge: residual {sol.fun}")
-    return LevelTrim(*pack(sol.x))
-
-
-@dataclass(frozen=True)
 class TrimComparison:
     """Trim of both simulators at one condition; angles [rad], thrust [lbf], differences in percent of ours."""
 
@@ -120,9 +78,8 @@ def compare_trim(*, altitude_ft: float, airspeed_ft_s: float, earth: str = "flat
     """Trim our plant and its JSBSim twin (FGTrim) at one condition and compare them."""
     plant = make_plant(aircraft)
     t_ours = trim_ours(plant, altitude_ft=altitude_ft, airspeed_ft_s=airspeed_ft_s)
-    out = plant.outputs(0.0, t_ours.x, t_ours.u)
-    ours = {"alpha_rad": out["alpha"], "theta_rad": float(t_ours.x[S.theta]), "elevator_rad": float(t_ours.u[U.de]),
-            "thrust_lbf": out["thrust_left"] + out["thrust_right"]}
+    ours = {"alpha_rad": t_ours.alpha_rad, "theta_rad": float(t_ours.x[S.theta]), "elevator_rad": float(t_ours.u[U.de]),
+            "thrust_lbf": t_ours.thrust_left_lbf + t_ours.thrust_right_lbf}
     jp = JSBSimPlant(aircraft, earth=earth, gravity_altitude_ft=altitude_ft)
     tj = jp.trim(altitude_ft=altitude_ft, airspeed_ft_s=airspeed_ft_s)
     jsb = {"alpha_rad": tj.alpha_rad, "theta_rad": tj.theta_rad, "elevator_rad": tj.elevator_rad, "thrust_lbf": tj.thrust_lbf}

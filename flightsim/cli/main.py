@@ -11,9 +11,9 @@ from __future__ import annotations
 import argparse
 import sys
 
-from . import demo, info, jsbsim_check
+from . import demo, info, jsbsim_check, linearize, trim
 
-SUBCOMMANDS = [info, demo, jsbsim_check]
+SUBCOMMANDS = [info, trim, linearize, demo, jsbsim_check]
 
 
 def build_parser() -> argparse.ArgumentParser:
