@@ -24,9 +24,9 @@ one step and returns the new ``x``. A closed-loop runner uses it as::
   flight at V over a sphere of radius r needs V^2/r = 0.0287 ft/s^2 (0.09 % of g at 774 ft/s) less
   lift than over a flat Earth, and the local level frame turns at the transport rate V/r =
   3.7e-5 rad/s. JSBSim's FGTrim zeroes p, q, r and so trims *straight* flight, which over a
-  sphere is not level: after 60 s the path is (V t)^2 / 2r = 52 ft above the Earth-following
-  one and theta has grown by V t / r = 2.2e-3 rad, with gravity tilting against the path and
-  exciting the phugoid.
+  sphere is not level: a straight path would be (V t)^2 / 2r = 52 ft above the Earth after 60 s;
+  instead gravity tilts against the path (by V t / r = 2.2e-3 rad after 60 s) and excites the
+  phugoid: measured after 60 s against ``"flat"``, 10 ft in h, 0.37 ft/s in u, 4.9e-4 rad in theta.
 - ``"wgs84"``: JSBSim's own Earth: rotating WGS-84 ellipsoid with J2 gravity, heading north on
   the equator, where the Coriolis acceleration 2 Omega x V starts at zero (Omega parallel to V)
   and reaches 2 Omega V sin(lat) = 8e-4 ft/s^2 after 60 s (0.42 deg of latitude). The
