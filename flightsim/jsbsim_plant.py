@@ -8,10 +8,15 @@ one step and returns the new ``x``. A closed-loop runner uses it as::
 
     plant = JSBSimPlant(dt_s=1/120)
     trim = plant.trim(altitude_ft=40000, airspeed_ft_s=774)
-    plant.reset(trim.x, trim.u)
+    x = plant.reset(trim.x, trim.u)
     for k in range(n):
         u = controller_output(plant.time_s, x)         # any function of time and state
-        x = plant.step(u)                              # zero-order hold of u over one dt
+        x = plant.step(u)                              # held until the next call
+
+JSBSim integrates first in each frame, with the accelerations computed at the end of the previous
+one, so the ``u`` passed to :meth:`JSBSimPlant.step` acts from the following frame on: one frame
+(8.3 ms at 120 Hz) of latency, like a sampled controller with a computation delay.
+:func:`flightsim.jsbsim_check.run_jsbsim` shows how to remove it for open-loop comparisons.
 
 **Earth models** (``earth=``), each with the aircraft placed on the equator (latitude 0):
 
@@ -30,9 +35,9 @@ one step and returns the new ``x``. A closed-loop runner uses it as::
 - ``"wgs84"``: JSBSim's own Earth: rotating WGS-84 ellipsoid with J2 gravity, heading north on
   the equator, where the Coriolis acceleration 2 Omega x V starts at zero (Omega parallel to V)
   and reaches 2 Omega V sin(lat) = 8e-4 ft/s^2 after 60 s (0.42 deg of latitude). The
-  centrifugal acceleration Omega^2 r = 0.111 ft/s^2 and J2/inverse-square gravity make
-  JSBSim's effective gravity at 40,000 ft 32.076 ft/s^2 against our 32.174 (0.3 %), which moves
-  the trim by about 1 % in alpha.
+  J2 gravitation at 40,000 ft (32.076 ft/s^2) less the centrifugal acceleration Omega^2 r =
+  0.111 ft/s^2 makes JSBSim's effective gravity 31.965 ft/s^2 against our 32.174 (-0.65 %), which
+  moves the trim by -1.1 % in alpha.
 
 Our body rates are rates relative to the local level frame; JSBSim's ``velocities/p-rad_sec`` are
 relative to the Earth: :meth:`JSBSimPlant.state` subtracts the transport rate (zero to 1e-8 rad/s
@@ -240,7 +245,10 @@ class JSBSimPlant:
         return x
 
     def step(self, u=None) -> np.ndarray:
-        """Advance one time step ``dt_s`` holding ``u`` (if given) and return the new state."""
+        """Set ``u`` (if given), advance one frame ``dt_s`` and return the new state.
+
+        ``u`` acts from the following frame on (module docstring); it stays until changed.
+        """
         if u is not None:
             self.set_input(u)
         if not self.fdm.run():

@@ -11,6 +11,7 @@ from numpy.testing import assert_allclose
 from flightsim.jsbsim_check import PAPER_CONDITION, SECOND_CONDITION, compare_trim, stock_b747_trim
 from flightsim.jsbsim_plant import JSBSimPlant
 from flightsim.state import S, U, pack_input, pack_state
+from flightsim.units import G0_FT_S2
 
 
 def test_reset_and_state_round_trip():
@@ -45,10 +46,10 @@ def test_wgs84_earth_moves_the_trim_by_its_lower_effective_gravity():
     c = compare_trim(altitude_ft=PAPER_CONDITION[0], airspeed_ft_s=PAPER_CONDITION[1], earth="wgs84")
     jp = JSBSimPlant(earth="wgs84")
     jp.trim(altitude_ft=PAPER_CONDITION[0], airspeed_ft_s=PAPER_CONDITION[1])
-    omega = 7.292115e-5  # rad/s, WGS-84 Earth rotation rate (only for this estimate)
+    omega = 7.292115e-5  # rad/s, WGS-84 Earth rotation rate (JSBSim's default planet), for this estimate only
     g_eff = jp.outputs()["gravity"] - omega**2 * (jp.radius_ft + PAPER_CONDITION[0])
-    cl, cla = 0.654, 4.92
-    expected = (g_eff / 32.17404855643 - 1.0) * cl / cla
+    aero = jp.aircraft.aerodynamics
+    expected = (g_eff / G0_FT_S2 - 1.0) * aero.derivative("CL", "ref") / aero.derivative("CL", "alpha")
     assert_allclose(c.jsbsim["alpha_rad"] - c.ours["alpha_rad"], expected, rtol=0.3)
 
 
