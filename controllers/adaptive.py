@@ -1,0 +1,244 @@
+"""The paper's adaptive actuator-failure compensator (eqs. III.9-III.12) and its Lyapunov function.
+
+Control law (III.9): v = K-hat x + kappa-hat r_d + theta-hat, with the estimates updated by
+
+    K-hat_i-dot     = -Gamma_i x e^T P b_i          (III.10)
+    kappa-hat_i-dot = -gamma_i r_d e^T P b_i        (III.11)
+    theta-hat_i-dot = -lambda_i e^T P b_i           (III.12)
+
+for each actuator i = 1..m (K-hat_i the i-th row of K-hat, b_i the i-th column of B), e = x - x_d, and
+x_d from the reference system III.8, P from III.7. The controller state ``xc`` is
+``[x_d (n), K-hat (m*n, row-major), kappa-hat (m*mr), theta-hat (m)]``; all of it is integrated with the
+plant, nothing is mutated.
+
+Initial estimates. The paper calls them "arbitrary" and gives no values. The default here is the
+nominal design (K-hat(0) = K, kappa-hat(0) = kappa, theta-hat(0) = 0): with x(0) = x_d(0) = 0 the
+adaptive loop then reproduces the nominal LQ loop exactly until a failure occurs. Any other values can
+be passed (``K_hat0``, ``kappa_hat0``, ``theta_hat0``); the paper's pre-failure transients come from
+such a choice.
+
+Options (off by default; the paper's law is ``modification="none"``):
+``modification="sigma"``
+    sigma-modification (leakage) toward the initial estimates, e.g. K-hat_i-dot gets the extra term
+    -sigma_leak Gamma_i (K-hat_i - K-hat_i(0)). It trades asymptotic tracking for robustness to
+    unmodelled dynamics; the Lyapunov decrease III.19 no longer holds exactly.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .base import ConstantReference
+from .lq import LQDesign, as_kappa, design_lq, gain_units
+
+MODIFICATIONS = ("none", "sigma")
+
+
+@dataclass(frozen=True, eq=False)
+class AdaptiveEstimates:
+    """The controller state unpacked: x_d [state units], K-hat (m, n), kappa-hat (m, mr), theta-hat (m,)."""
+
+    x_d: np.ndarray
+    K_hat: np.ndarray
+    kappa_hat: np.ndarray
+    theta_hat: np.ndarray
+
+
+def _adaptation_gains(Gamma, gamma, lam, m: int, n: int, mr: int):
+    """Normalize Gamma_i (m, n, n), gamma_i (m, mr, mr), lambda_i (m,) from the accepted shorthand forms."""
+    G = np.asarray(Gamma, dtype=float)
+    if G.shape == (n,):
+        G = np.broadcast_to(np.diag(G), (m, n, n))
+    elif G.shape == (m, n):
+        G = np.stack([np.diag(g) for g in G])
+    elif G.shape == (n, n):
+        G = np.broadcast_to(G, (m, n, n))
+    if G.shape != (m, n, n):
+        raise ValueError(f"Gamma has shape {np.shape(Gamma)}; expected ({n},) diagonal for every i, ({m}, {n}) "
+                         f"diagonals, ({n}, {n}) or ({m}, {n}, {n})")
+    g = np.asarray(gamma, dtype=float)
+    if g.shape == (m,):
+        g = g.reshape(m, 1, 1) * np.eye(mr)
+    if g.shape != (m, mr, mr):
+        raise ValueError(f"gamma has shape {np.shape(gamma)}; expected ({m},) or ({m}, {mr}, {mr})")
+    lam = np.asarray(lam, dtype=float)
+    if lam.shape != (m,):
+        raise ValueError(f"lambda has shape {lam.shape}; expected ({m},)")
+    for name, mats in (("Gamma", G), ("gamma", g)):
+        for i, M in enumerate(mats):
+            if not np.allclose(M, M.T) or np.min(np.linalg.eigvalsh(M)) <= 0:
+                raise ValueError(f"{name}_{i + 1} must be symmetric positive definite (III.10-III.11)")
+    if np.any(lam <= 0):
+        raise ValueError(f"lambda = {lam.tolist()}: every lambda_i must be > 0 (III.12)")
+    return np.array(G), np.array(g), lam
+
+
+@dataclass(frozen=True, eq=False)
+class AdaptiveCompensator:
+    """Adaptive failure compensator III.9-III.12. Build it with :meth:`from_model`.
+
+    Attributes
+    ----------
+    A, B : ndarray
+        Design model [design-model units].
+    design : LQDesign
+        K and P (III.7) used by the reference system and the adaptive laws.
+    kappa : ndarray, shape (m, mr)
+        Nominal reference gain of III.6/III.8.
+    reference : ConstantReference
+        r_d(t).
+    Gamma : ndarray, shape (m, n, n); gamma : ndarray, shape (m, mr, mr); lam : ndarray, shape (m,)
+        Adaptation gains Gamma_i, gamma_i, lambda_i.
+    K_hat0, kappa_hat0, theta_hat0 : ndarray
+        Initial estimates.
+    modification : str
+        ``'none'`` (the paper) or ``'sigma'``.
+    sigma_leak : float
+        Leakage rate of the sigma-modification [1/s per unit of adaptation gain].
+    state_names, state_units : tuple of str
+        Names and units of every element of xc.
+    """
+
+    A: np.ndarray
+    B: np.ndarray
+    design: LQDesign
+    kappa: np.ndarray
+    reference: ConstantReference
+    Gamma: np.ndarray
+    gamma: np.ndarray
+    lam: np.ndarray
+    K_hat0: np.ndarray
+    kappa_hat0: np.ndarray
+    theta_hat0: np.ndarray
+    modification: str
+    sigma_leak: float
+    state_names: tuple[str, ...]
+    state_units: tuple[str, ...]
+
+    @classmethod
+    def from_model(cls, model, *, Q, R, kappa, r_d, Gamma, gamma, lam, K_hat0=None, kappa_hat0=None,
+                   theta_hat0=None, modification: str = "none", sigma_leak: float = 0.0) -> "AdaptiveCompensator":
+        """Design for ``model`` (A, B, state/input names and units, e.g. a LinearPlant).
+
+        Parameters
+        ----------
+        Q, R, kappa, r_d
+            As for :meth:`controllers.lq.LQTracker.from_model` (III.6-III.8).
+        Gamma : array_like
+            Gamma_i of III.10: shape (n,) (the same diagonal for every i, the paper's choice), (m, n),
+            (n, n) or (m, n, n).
+        gamma, lam : array_like, shape (m,)
+            gamma_i of III.11 (or (m, mr, mr)) and lambda_i of III.12.
+        K_hat0, kappa_hat0, theta_hat0 : array_like, optional
+            Initial estimates; default the nominal K, kappa and 0 (see module docstring).
+        modification : {'none', 'sigma'}
+            Adaptive law; ``'none'`` is the paper's.
+        sigma_leak : float
+            Leakage rate for ``modification='sigma'`` [>= 0].
+        """
+        reference = r_d if isinstance(r_d, ConstantReference) else ConstantReference(r_d)
+        A, B = np.asarray(model.A, float), np.asarray(model.B, float)
+        n, m = B.shape
+        mr = reference.size
+        design = design_lq(A, B, Q, R)
+        k = as_kappa(kappa, m, mr)
+        G, g, lam = _adaptation_gains(Gamma, gamma, lam, m, n, mr)
+        if modification not in MODIFICATIONS:
+            raise ValueError(f"modification {modification!r}: expected one of {list(MODIFICATIONS)}")
+        if not np.isfinite(sigma_leak) or sigma_leak < 0:
+            raise ValueError(f"sigma_leak = {sigma_leak!r}: expected a finite number >= 0")
+        K0 = design.K.copy() if K_hat0 is None else np.asarray(K_hat0, float)
+        k0 = k.copy() if kappa_hat0 is None else as_kappa(kappa_hat0, m, mr)
+        t0 = np.zeros(m) if theta_hat0 is None else np.asarray(theta_hat0, float)
+        if K0.shape != (m, n):
+            raise ValueError(f"K_hat0 has shape {K0.shape}; expected ({m}, {n})")
+        if t0.shape != (m,):
+            raise ValueError(f"theta_hat0 has shape {t0.shape}; expected ({m},)")
+        xs, us = tuple(model.state_names), tuple(model.input_names)
+        xu, uu = tuple(model.state_units), tuple(model.input_units)
+        names = (tuple(f"{s}_d" for s in xs) + tuple(f"K_hat_{i}_{s}" for i in us for s in xs)
+                 + tuple(f"kappa_hat_{i}" + ("" if mr == 1 else f"_{j}") for i in us for j in range(mr))
+                 + tuple(f"theta_hat_{i}" for i in us))
+        units = xu + gain_units(uu, xu) + tuple(u for u in uu for _ in range(mr)) + uu
+        return cls(A=A, B=B, design=design, kappa=k, reference=reference, Gamma=G, gamma=g, lam=lam,
+                   K_hat0=K0, kappa_hat0=k0, theta_hat0=t0, modification=modification,
+                   sigma_leak=float(sigma_leak), state_names=names, state_units=units)
+
+    @property
+    def _sizes(self):
+        n, m = self.B.shape
+        return n, m, self.kappa.shape[1]
+
+    def pack(self, x_d, K_hat, kappa_hat, theta_hat) -> np.ndarray:
+        """Controller state vector from its parts."""
+        return np.concatenate([np.ravel(x_d), np.ravel(K_hat), np.ravel(kappa_hat), np.ravel(theta_hat)])
+
+    def unpack(self, xc) -> AdaptiveEstimates:
+        """Split xc into x_d, K-hat, kappa-hat, theta-hat (views, no copies)."""
+        n, m, mr = self._sizes
+        xc = np.asarray(xc, dtype=float)
+        a, b, c = n, n + m * n, n + m * n + m * mr
+        return AdaptiveEstimates(x_d=xc[:a], K_hat=xc[a:b].reshape(m, n), kappa_hat=xc[b:c].reshape(m, mr),
+                                 theta_hat=xc[c:])
+
+    def initial_state(self) -> np.ndarray:
+        """x_d(0) = 0 and the initial estimates."""
+        return self.pack(np.zeros(self.B.shape[0]), self.K_hat0, self.kappa_hat0, self.theta_hat0)
+
+    def output(self, t, xc, x) -> np.ndarray:
+        """Control law III.9: v = K-hat x + kappa-hat r_d + theta-hat [design-model input units]."""
+        est = self.unpack(xc)
+        return est.K_hat @ x + est.kappa_hat @ self.reference(t) + est.theta_hat
+
+    def derivatives(self, t, xc, x, u_applied) -> np.ndarray:
+        """Reference system III.8 and adaptive laws III.10-III.12 (``u_applied`` is not used)."""
+        est = self.unpack(xc)
+        r = self.reference(t)
+        e = np.asarray(x, dtype=float) - est.x_d
+        s = self.B.T @ (self.design.P @ e)                  # s_i = e^T P b_i
+        xd_dot = self.design.A_cl @ est.x_d + self.B @ (self.kappa @ r)
+        K_dot = -(self.Gamma @ x) * s[:, None]              # row i: -Gamma_i x e^T P b_i   (III.10)
+        kappa_dot = -(self.gamma @ r) * s[:, None]          # row i: -gamma_i r_d e^T P b_i (III.11)
+        theta_dot = -self.lam * s                           # -lambda_i e^T P b_i           (III.12)
+        if self.modification == "sigma" and self.sigma_leak > 0:
+            K_dot -= self.sigma_leak * np.einsum("ijk,ik->ij", self.Gamma, est.K_hat - self.K_hat0)
+            kappa_dot -= self.sigma_leak * np.einsum("ijk,ik->ij", self.gamma, est.kappa_hat - self.kappa_hat0)
+            theta_dot -= self.sigma_leak * self.lam * (est.theta_hat - self.theta_hat0)
+        return self.pack(xd_dot, K_dot, kappa_dot, theta_dot)
+
+    def desired_state(self, t, xc) -> np.ndarray:
+        """x_d(t), the first n elements of xc."""
+        return np.asarray(xc)[: self.B.shape[0]]
+
+    def lyapunov(self, x, xc, *, K_sigma, kappa_sigma, theta, failed) -> float:
+        """Lyapunov function of the proof of Theorem 3.1 (the V above III.19).
+
+        V = e^T P e + sum over healthy i of (K-hat_i - K_sigma,i)^T Gamma_i^-1 (K-hat_i - K_sigma,i)
+            + (kappa-hat_i - kappa_sigma,i)^T gamma_i^-1 (...) + lambda_i^-1 (theta-hat_i - theta_i)^2.
+
+        Parameters
+        ----------
+        x : array_like, shape (n,)
+            Design-model state.
+        xc : array_like
+            Controller state.
+        K_sigma, kappa_sigma, theta : array_like
+            Matching parameters of III.14 and III.16 for the current failure pattern
+            (:func:`controllers.recoverability.matching_parameters`).
+        failed : array_like of bool, shape (m,)
+            The failure pattern sigma (III.4) as a mask; failed actuators do not enter V.
+        """
+        est = self.unpack(xc)
+        e = np.asarray(x, dtype=float) - est.x_d
+        V = float(e @ self.design.P @ e)
+        healthy = ~np.asarray(failed, dtype=bool)
+        dK = est.K_hat - np.asarray(K_sigma)
+        dk = est.kappa_hat - np.asarray(kappa_sigma).reshape(est.kappa_hat.shape)
+        dt = est.theta_hat - np.asarray(theta)
+        for i in np.flatnonzero(healthy):
+            V += float(dK[i] @ np.linalg.solve(self.Gamma[i], dK[i]))
+            V += float(dk[i] @ np.linalg.solve(self.gamma[i], dk[i]))
+            V += float(dt[i] ** 2 / self.lam[i])
+        return V

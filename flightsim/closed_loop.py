@@ -1,0 +1,277 @@
+"""Closed-loop simulation: the only place plant, controller and failures meet.
+
+One call of :func:`simulate_closed_loop` integrates the plant state and the controller's own state
+(:mod:`controllers.base`) together with ``scipy.integrate.solve_ivp``. At every failure time the
+integration stops and restarts, so each segment has a fixed, smooth right-hand side; a
+:class:`~flightsim.failures.LockedInPlace` is resolved at its time into a new
+:class:`~flightsim.failures.StuckAt` holding the actuator's position just before the failure.
+
+Signal path inside the right-hand side, for plant state ``x_p`` and controller state ``xc``::
+
+    x   = coordinates.state_to_paper(x_p)            design-model (perturbation) state
+    v   = controller.output(t, xc, x)                command in design-model units (III.9)
+    u_c = coordinates.input_from_paper(v)            command in plant input units
+    u   = input_limiter(t, apply_failures(u_c))      effective plant input (III.3), then limits
+    x_p-dot = plant.derivatives(t, x_p, u)
+    xc-dot  = controller.derivatives(t, xc, x, coordinates.input_to_paper(u))
+
+The plant is any object with ``derivatives(t, x, u)`` (a :class:`~flightsim.linear_plant.LinearPlant`
+or the nonlinear :class:`~flightsim.plant.Plant`). The coordinates object is any object with the three
+methods above; :class:`IdentityCoordinates` is the one for a plant that *is* the design model.
+``input_limiter`` is an optional hook ``(t, u) -> u`` for actuator position limits, applied after the
+failures (rate limits belong in the plant, as actuator states).
+
+Recorded series (all in the design model's units unless prefixed ``plant_``): each model state
+``<x>``, desired state ``<x>_d``, error ``<x>_e`` = x - x_d, ``error_norm`` (2-norm of e), each input
+as commanded ``<u>_cmd`` and as applied ``<u>``, every other controller state under its own name, and,
+when the coordinates are not the identity, the plant state and input as ``plant_<name>``.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from controllers.base import check_controller, desired_state_or_none
+
+from .failures import LockedInPlace, apply_failures, check_failures, failure_pattern
+from .results import SimResult
+from .state import INPUT_NAMES, INPUT_UNITS, STATE_NAMES, STATE_UNITS
+
+
+class SimulationDivergedError(ValueError):
+    """The closed loop left the region where numbers mean anything (message names time and state)."""
+
+
+@dataclass(frozen=True)
+class IdentityCoordinates:
+    """Coordinates for a plant whose state and input are already the design model's (the paper's linear plant)."""
+
+    identity = True
+
+    def state_to_paper(self, x_plant):
+        """Design-model state from plant state (here the same array)."""
+        return x_plant
+
+    def input_from_paper(self, v):
+        """Plant input from a design-model input (here the same array)."""
+        return v
+
+    def input_to_paper(self, u_plant):
+        """Design-model input from a plant input (here the same array)."""
+        return u_plant
+
+
+def _names(obj, attr, default, size, prefix):
+    names = getattr(obj, attr, None)
+    if names is None:
+        names = default if default is not None and len(default) == size else tuple(f"{prefix}{i}" for i in range(size))
+    return tuple(names)
+
+
+def _segment_times(failures, t_final_s):
+    times = sorted({f.t_s for f in failures if 0.0 < f.t_s < t_final_s})
+    return [0.0] + times + [t_final_s]
+
+
+def simulate_closed_loop(plant, controller, *, t_final_s: float, model=None, coordinates=None, failures=(),
+                         x0_plant=None, input_limiter=None, sample_dt_s: float = 0.1, method: str = "RK45",
+                         rtol: float = 1e-8, atol: float = 1e-10, max_step_s: float = 1.0,
+                         divergence_limit: float = 1e6, meta: dict | None = None) -> SimResult:
+    """Fly ``plant`` under ``controller`` through ``failures`` for ``t_final_s`` seconds.
+
+    Parameters
+    ----------
+    plant : object with ``derivatives(t, x, u)``
+        Optional ``state_names``/``state_units``/``input_names``/``input_units`` (else those of
+        :mod:`flightsim.state` when the sizes match).
+    controller : object following :class:`controllers.base.Controller`
+    t_final_s : float
+        Duration [s].
+    model : object with ``state_names``, ``state_units``, ``input_names``, ``input_units``, optional
+        The design model whose units the controller works in; default ``plant``.
+    coordinates : object, optional
+        ``state_to_paper``, ``input_from_paper``, ``input_to_paper``; default :class:`IdentityCoordinates`.
+    failures : sequence of failure objects (:mod:`flightsim.failures`)
+        Acting on plant inputs by name, each from its own time.
+    x0_plant : array_like, optional
+        Initial plant state; default zeros (the equilibrium of a perturbation plant).
+    input_limiter : callable ``(t, u_plant) -> u_plant``, optional
+        Position limits, applied after the failures.
+    sample_dt_s : float
+        Spacing of the recorded samples [s]; failure times are added.
+    method, rtol, atol, max_step_s
+        ``solve_ivp`` options (step bound in s).
+    divergence_limit : float
+        Abort when any design-model or controller state exceeds this magnitude [model units].
+    meta : dict, optional
+        Extra description stored in the result.
+
+    Returns
+    -------
+    SimResult
+        Histories as listed in the module docstring; ``meta`` holds the resolved failures
+        (``'failures'``: tuple of failure objects), their descriptions, the failure pattern at the end,
+        solver statistics and the wall time.
+
+    Raises
+    ------
+    SimulationDivergedError
+        On a non-finite derivative or a state beyond ``divergence_limit``, naming time and state.
+    """
+    if not np.isfinite(t_final_s) or t_final_s <= 0:
+        raise ValueError(f"t_final_s = {t_final_s!r}: expected a positive duration [s]")
+    if not np.isfinite(sample_dt_s) or sample_dt_s <= 0:
+        raise ValueError(f"sample_dt_s = {sample_dt_s!r}: expected a positive interval [s]")
+    wall0 = time.perf_counter()
+    model = plant if model is None else model
+    coords = IdentityCoordinates() if coordinates is None else coordinates
+    identity = bool(getattr(coords, "identity", False))
+    xn, xu = tuple(model.state_names), tuple(model.state_units)
+    vn, vu = tuple(model.input_names), tuple(model.input_units)
+    check_controller(controller, n_model_states=len(xn), n_model_inputs=len(vn))
+    if x0_plant is None:
+        if getattr(plant, "state_names", None) is None:
+            raise ValueError("x0_plant is required for a plant without state_names (e.g. a trim state)")
+        x0p = np.zeros(len(plant.state_names))
+    else:
+        x0p = np.array(x0_plant, dtype=float)
+    n_p = x0p.size
+    pn = _names(plant, "state_names", STATE_NAMES, n_p, "x")
+    pu = _names(plant, "state_units", STATE_UNITS, n_p, "?") if hasattr(plant, "state_units") or n_p == 12 \
+        else ("?",) * n_p
+    m_p = len(coords.input_from_paper(np.zeros(len(vn))))
+    un = _names(plant, "input_names", INPUT_NAMES, m_p, "u")
+    uu = _names(plant, "input_units", INPUT_UNITS, m_p, "?") if hasattr(plant, "input_units") or m_p == 6 \
+        else ("?",) * m_p
+    pending = check_failures(failures, un)
+    limiter = input_limiter if input_limiter is not None else (lambda t, u: u)
+    cn = tuple(controller.state_names)
+    state_labels = pn + tuple(f"controller {c}" for c in cn)
+
+    def effective_input(t, y, active):
+        x = coords.state_to_paper(y[:n_p])
+        v = controller.output(t, y[n_p:], x)
+        u_cmd = coords.input_from_paper(v)
+        return x, v, limiter(t, apply_failures(active, u_cmd, un))
+
+    def rhs(t, y, active):
+        x, v, u = effective_input(t, y, active)
+        dxp = plant.derivatives(t, y[:n_p], u)
+        dxc = controller.derivatives(t, y[n_p:], x, coords.input_to_paper(u))
+        dy = np.concatenate([dxp, dxc])
+        if not np.all(np.isfinite(dy)):
+            k = int(np.flatnonzero(~np.isfinite(dy))[0])
+            raise SimulationDivergedError(f"non-finite derivative of {state_labels[k]} at t = {t:.6g} s")
+        return dy
+
+    def too_large(t, y, active):
+        return divergence_limit - max(np.max(np.abs(coords.state_to_paper(y[:n_p]))), np.max(np.abs(y[n_p:])))
+
+    too_large.terminal = True
+
+    y = np.concatenate([x0p, np.asarray(controller.initial_state(), dtype=float)])
+    bounds = _segment_times(pending, t_final_s)
+    grid = np.unique(np.concatenate([np.arange(0.0, t_final_s, sample_dt_s), bounds]))
+    active: tuple = ()
+    samples_t, samples_y, samples_active = [], [], []
+    nfev = 0
+    for k in range(len(bounds) - 1):
+        t0, t1 = bounds[k], bounds[k + 1]
+        starting = [f for f in pending if f.t_s <= t0]
+        if starting:
+            resolved = []
+            _, _, u_before = effective_input(t0, y, active)
+            for f in starting:
+                resolved.append(f.resolve(u_before[un.index(f.input_name)]) if isinstance(f, LockedInPlace) else f)
+            active = tuple(sorted(active + tuple(resolved), key=lambda f: f.t_s))
+            pending = tuple(f for f in pending if f not in starting)
+        last = k == len(bounds) - 2
+        t_eval = grid[(grid >= t0) & (grid <= t1)]
+        sol = solve_ivp(rhs, (t0, t1), y, method=method, t_eval=t_eval, rtol=rtol, atol=atol,
+                        max_step=max_step_s, events=too_large, args=(active,))
+        nfev += sol.nfev
+        if sol.status != 0:
+            _raise_diverged(sol, t0, y, n_p, coords, xn + cn, divergence_limit)
+        y = sol.y[:, -1]
+        keep = slice(None) if last else slice(0, sol.t.size - 1)   # t1 is recorded by the next segment
+        samples_t.append(sol.t[keep])
+        samples_y.append(sol.y[:, keep])
+        samples_active.extend([active] * sol.t[keep].size)
+    t_all = np.concatenate(samples_t)
+    Y = np.concatenate(samples_y, axis=1)
+    result = _record(t_all, Y, samples_active, n_p, effective_input, controller, coords, identity,
+                     (xn, xu, vn, vu), (pn, pu, un, uu))
+    series, units = result
+    final_pattern = failure_pattern(active, un, t_final_s)
+    info = dict(meta or {})
+    info.update({
+        "failures": active, "failure_descriptions": [f.describe() for f in active],
+        "failure_pattern": [un[i] for i in np.flatnonzero(final_pattern)],
+        "model_state_names": list(xn), "model_state_units": list(xu),
+        "model_input_names": list(vn), "model_input_units": list(vu),
+        "controller": type(controller).__name__, "plant": getattr(plant, "name", type(plant).__name__),
+        "solver": {"method": method, "rtol": rtol, "atol": atol, "max_step_s": max_step_s, "nfev": nfev},
+        "wall_time_s": time.perf_counter() - wall0, "final_y": Y[:, -1].copy(), "n_plant_states": n_p,
+    })
+    return SimResult(t_s=t_all, series=series, units=units, meta=info)
+
+
+def _raise_diverged(sol, t0, y, n_p, coords, names, divergence_limit):
+    if sol.status != 1:
+        t_bad = float(sol.t[-1]) if sol.t.size else t0
+        raise SimulationDivergedError(f"integration failed at t = {t_bad:.6g} s: {sol.message}")
+    t_bad, y_bad = float(sol.t_events[0][0]), sol.y_events[0][0]
+    z = np.concatenate([np.abs(coords.state_to_paper(y_bad[:n_p])), np.abs(y_bad[n_p:])])
+    j = int(np.argmax(z))
+    raise SimulationDivergedError(f"closed loop diverged at t = {t_bad:.6g} s: |{names[j]}| = {z[j]:.4g} "
+                                  f"exceeds the divergence limit {divergence_limit:g}")
+
+
+def _record(t_all, Y, actives, n_p, effective_input, controller, coords, identity, model_labels, plant_labels):
+    xn, xu, vn, vu = model_labels
+    pn, pu, un, uu = plant_labels
+    N = t_all.size
+    X = np.empty((N, len(xn)))
+    XD = np.full((N, len(xn)), np.nan)
+    V = np.empty((N, len(vn)))
+    UA = np.empty((N, len(vn)))
+    UP = np.empty((N, len(un)))
+    for k in range(N):
+        x, v, u = effective_input(t_all[k], Y[:, k], actives[k])
+        X[k], V[k], UP[k] = x, v, u
+        UA[k] = coords.input_to_paper(u)
+        xd = desired_state_or_none(controller, t_all[k], Y[n_p:, k])
+        if xd is not None:
+            XD[k] = xd
+    series, units = {}, {}
+
+    def put(name, values, unit):
+        if name not in series:
+            series[name] = np.asarray(values, dtype=float)
+            units[name] = unit
+
+    for i, (name, unit) in enumerate(zip(xn, xu)):
+        put(name, X[:, i], unit)
+    has_desired = not np.all(np.isnan(XD))
+    if has_desired:
+        for i, (name, unit) in enumerate(zip(xn, xu)):
+            put(f"{name}_d", XD[:, i], unit)
+        for i, (name, unit) in enumerate(zip(xn, xu)):
+            put(f"{name}_e", X[:, i] - XD[:, i], unit)
+        put("error_norm", np.linalg.norm(X - XD, axis=1), "model units")
+    for i, (name, unit) in enumerate(zip(vn, vu)):
+        put(f"{name}_cmd", V[:, i], unit)
+    for i, (name, unit) in enumerate(zip(vn, vu)):
+        put(name, UA[:, i], unit)
+    if not identity:
+        for i, (name, unit) in enumerate(zip(pn, pu)):
+            put(f"plant_{name}", Y[i], unit)
+        for i, (name, unit) in enumerate(zip(un, uu)):
+            put(f"plant_{name}", UP[:, i], unit)
+    for i, (name, unit) in enumerate(zip(controller.state_names, controller.state_units)):
+        put(name, Y[n_p + i], unit)
+    return series, units
