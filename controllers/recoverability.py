@@ -48,10 +48,11 @@ def _mask(failed, m: int, input_names=None) -> np.ndarray:
         mask = np.array([bool(f) for f in failed])
     else:
         mask = np.zeros(m, dtype=bool)
+        input_names = tuple(input_names or (f"u{i + 1}" for i in range(m)))
         for f in failed:
             if isinstance(f, str):
-                if input_names is None or f not in input_names:
-                    raise ValueError(f"failed actuator {f!r}: expected one of {list(input_names or [])}")
+                if f not in input_names:
+                    raise ValueError(f"failed actuator {f!r}: expected one of {list(input_names)}")
                 mask[list(input_names).index(f)] = True
             else:
                 mask[int(f)] = True

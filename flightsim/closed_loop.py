@@ -169,7 +169,8 @@ def simulate_closed_loop(plant, controller, *, t_final_s: float, model=None, coo
         return dy
 
     def too_large(t, y, active):
-        return divergence_limit - max(np.max(np.abs(coords.state_to_paper(y[:n_p]))), np.max(np.abs(y[n_p:])))
+        z = np.concatenate([np.abs(coords.state_to_paper(y[:n_p])), np.abs(y[n_p:])])
+        return divergence_limit - np.max(z)
 
     too_large.terminal = True
 
@@ -275,3 +276,45 @@ def _record(t_all, Y, actives, n_p, effective_input, controller, coords, identit
     for i, (name, unit) in enumerate(zip(controller.state_names, controller.state_units)):
         put(name, Y[n_p + i], unit)
     return series, units
+
+
+@dataclass(frozen=True)
+class DecayFit:
+    """Exponential fit ||e(t)|| ~ c exp(-rate t) over a time window.
+
+    Attributes
+    ----------
+    rate_per_s : float
+        Decay rate [1/s] (negative if the error grows).
+    half_life_s : float
+        ln 2 / rate [s] (inf if the rate is <= 0).
+    t_from_s, t_to_s : float
+        Window of the fit [s].
+    r_squared : float
+        Coefficient of determination of the fit of log ||e|| on t (1 = exactly exponential).
+    """
+
+    rate_per_s: float
+    half_life_s: float
+    t_from_s: float
+    t_to_s: float
+    r_squared: float
+
+
+def fit_error_decay(result: SimResult, *, t_from_s: float, t_to_s: float | None = None,
+                    series: str = "error_norm") -> DecayFit:
+    """Least-squares fit of log(error_norm) = log c - rate t over [t_from_s, t_to_s] (default to the end)."""
+    t = np.asarray(result.t_s)
+    e = np.asarray(result[series])
+    t_to_s = float(t[-1]) if t_to_s is None else t_to_s
+    sel = (t >= t_from_s) & (t <= t_to_s) & (e > 0)
+    if sel.sum() < 3:
+        raise ValueError(f"fit window [{t_from_s}, {t_to_s}] s holds {int(sel.sum())} positive samples; need >= 3")
+    y = np.log(e[sel])
+    slope, intercept = np.polyfit(t[sel], y, 1)
+    resid = y - (slope * t[sel] + intercept)
+    ss = float(np.sum((y - y.mean()) ** 2))
+    r2 = 1.0 - float(np.sum(resid ** 2)) / ss if ss > 0 else 1.0
+    rate = -float(slope)
+    return DecayFit(rate_per_s=rate, half_life_s=float(np.log(2) / rate) if rate > 0 else float("inf"),
+                    t_from_s=float(t_from_s), t_to_s=float(t_to_s), r_squared=r2)

@@ -11,9 +11,9 @@ from __future__ import annotations
 import argparse
 import sys
 
-from . import info
+from . import info, run, scenarios
 
-SUBCOMMANDS = [info]
+SUBCOMMANDS = [info, scenarios, run]
 
 
 def build_parser() -> argparse.ArgumentParser:
