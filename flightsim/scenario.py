@@ -213,8 +213,8 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     ctype = rd.string(c, "type", "controller.type", choices=CONTROLLER_TYPES)
     kappa = rd.vector(c, "kappa", "controller.kappa")
     m = len(kappa)
-    n = len(c["Gamma_diag"]) if isinstance(c.get("Gamma_diag"), list) else \
-        len(c["Q_diag"]) if isinstance(c.get("Q_diag"), list) else len(c.get("Q", [])) or 0
+    n = len(c["Q_diag"]) if isinstance(c.get("Q_diag"), list) else len(c["Q"]) if isinstance(c.get("Q"), list) \
+        else 0
     Q = rd.matrix(c, "Q_diag", "Q", "controller", n)
     R = rd.matrix(c, "R_diag", "R", "controller", m)
     need = ctype == "adaptive"
