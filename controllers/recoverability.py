@@ -8,7 +8,7 @@ sum over healthy i of b_i theta_i = -sum over failed j of b_j u-bar_j (III.16).
 Numerical rank. Ranks are counted from the singular values of B: a singular value s of B or of
 B(I - sigma) counts when s > ``rank_rtol`` * s_max(B) with the default ``RANK_RTOL = 1e-9``. For the
 paper's plant the smallest nonzero singular value of B is 0.025 (s_max 1.8) and the zero ones are at
-1e-17, so any rtol between about 1e-14 and 1e-3 gives the same answer.
+1e-17, so any rtol from 1e-16 to 1e-2 gives the same answer (checked).
 
 Unmatched channels. When a pattern is not recoverable, the part of the failed actuators' columns of B
 that the healthy columns cannot produce is the least-squares residual (I - Pi) B_failed, Pi the

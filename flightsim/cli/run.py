@@ -114,7 +114,8 @@ def summarize(result) -> dict:
 
 def register(sub) -> None:
     p = sub.add_parser("run", help="fly a scenario; write CSV histories, JSON summary and PNG plots")
-    p.add_argument("scenario", help="bundled scenario name (see 'flightsim scenarios') or TOML file")
+    p.add_argument("scenario", nargs="?", default="paper-case-1",
+                   help="bundled scenario name (see 'flightsim scenarios') or TOML file (default: %(default)s)")
     p.add_argument("--plant", choices=PLANT_KINDS, default="nonlinear",
                    help="plant to fly (default: %(default)s)")
     p.add_argument("--controller", choices=("adaptive", "lq"), default=None,
