@@ -65,22 +65,32 @@ class IdentityCoordinates:
         return u_plant
 
 
-def _names(obj, attr, default, size, prefix):
-    names = getattr(obj, attr, None)
+def _labels(obj, kind, size, default_names, default_units, prefix):
+    """Names and units of a plant's states or inputs: its own, else flightsim.state's when the size fits."""
+    names = getattr(obj, f"{kind}_names", None)
+    units = getattr(obj, f"{kind}_units", None)
     if names is None:
-        names = default if default is not None and len(default) == size else tuple(f"{prefix}{i}" for i in range(size))
-    return tuple(names)
+        if len(default_names) == size:
+            names, units = default_names, default_units if units is None else units
+        else:
+            names = tuple(f"{prefix}{i}" for i in range(size))
+    if units is None or len(units) != len(names):
+        units = ("?",) * len(names)
+    return tuple(names), tuple(units)
 
 
-def _segment_times(failures, t_final_s):
-    times = sorted({f.t_s for f in failures if 0.0 < f.t_s < t_final_s})
-    return [0.0] + times + [t_final_s]
+def _segment_times(failures, t_final_s, chunk_s):
+    times = {f.t_s for f in failures if 0.0 < f.t_s < t_final_s}
+    if chunk_s is not None:
+        times |= set(np.arange(chunk_s, t_final_s, chunk_s).tolist())
+    return [0.0] + sorted(times) + [t_final_s]
 
 
 def simulate_closed_loop(plant, controller, *, t_final_s: float, model=None, coordinates=None, failures=(),
                          x0_plant=None, input_limiter=None, sample_dt_s: float = 0.1, method: str = "RK45",
                          rtol: float = 1e-8, atol: float = 1e-10, max_step_s: float = 1.0,
-                         divergence_limit: float = 1e6, meta: dict | None = None) -> SimResult:
+                         divergence_limit: float = 1e6, chunk_s: float | None = None, progress=None,
+                         meta: dict | None = None) -> SimResult:
     """Fly ``plant`` under ``controller`` through ``failures`` for ``t_final_s`` seconds.
 
     Parameters
@@ -107,6 +117,11 @@ def simulate_closed_loop(plant, controller, *, t_final_s: float, model=None, coo
         ``solve_ivp`` options (step bound in s).
     divergence_limit : float
         Abort when any design-model or controller state exceeds this magnitude [model units].
+    chunk_s : float, optional
+        Also restart the integrator every ``chunk_s`` seconds (for progress reports; the result
+        depends on it slightly, so fix it per scenario, not per display option).
+    progress : callable ``(t_s, t_final_s) -> None``, optional
+        Called after each integration segment (failure or chunk boundary) with the time reached.
     meta : dict, optional
         Extra description stored in the result.
 
@@ -140,13 +155,9 @@ def simulate_closed_loop(plant, controller, *, t_final_s: float, model=None, coo
     else:
         x0p = np.array(x0_plant, dtype=float)
     n_p = x0p.size
-    pn = _names(plant, "state_names", STATE_NAMES, n_p, "x")
-    pu = _names(plant, "state_units", STATE_UNITS, n_p, "?") if hasattr(plant, "state_units") or n_p == 12 \
-        else ("?",) * n_p
+    pn, pu = _labels(plant, "state", n_p, STATE_NAMES, STATE_UNITS, "x")
     m_p = len(coords.input_from_paper(np.zeros(len(vn))))
-    un = _names(plant, "input_names", INPUT_NAMES, m_p, "u")
-    uu = _names(plant, "input_units", INPUT_UNITS, m_p, "?") if hasattr(plant, "input_units") or m_p == 6 \
-        else ("?",) * m_p
+    un, uu = _labels(plant, "input", m_p, INPUT_NAMES, INPUT_UNITS, "u")
     pending = check_failures(failures, un)
     limiter = input_limiter if input_limiter is not None else (lambda t, u: u)
     cn = tuple(controller.state_names)
@@ -175,7 +186,9 @@ def simulate_closed_loop(plant, controller, *, t_final_s: float, model=None, coo
     too_large.terminal = True
 
     y = np.concatenate([x0p, np.asarray(controller.initial_state(), dtype=float)])
-    bounds = _segment_times(pending, t_final_s)
+    if chunk_s is not None and (not np.isfinite(chunk_s) or chunk_s <= 0):
+        raise ValueError(f"chunk_s = {chunk_s!r}: expected a positive interval [s] or None")
+    bounds = _segment_times(pending, t_final_s, chunk_s)
     grid = np.unique(np.concatenate([np.arange(0.0, t_final_s, sample_dt_s), bounds]))
     active: tuple = ()
     samples_t, samples_y, samples_active = [], [], []
@@ -202,6 +215,8 @@ def simulate_closed_loop(plant, controller, *, t_final_s: float, model=None, coo
         samples_t.append(sol.t[keep])
         samples_y.append(sol.y[:, keep])
         samples_active.extend([active] * sol.t[keep].size)
+        if progress is not None:
+            progress(t1, t_final_s)
     t_all = np.concatenate(samples_t)
     Y = np.concatenate(samples_y, axis=1)
     result = _record(t_all, Y, samples_active, n_p, effective_input, controller, coords, identity,

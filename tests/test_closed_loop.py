@@ -156,3 +156,14 @@ def test_decay_fit_recovers_a_known_rate():
     fit = fit_error_decay(View(), t_from_s=1.0, t_to_s=9.0)
     assert_allclose(fit.rate_per_s, -(A_ + B_ * K_), rtol=1e-6)   # x = e^{-2.5 t}; solver error only
     assert fit.r_squared > 0.999999
+
+
+def test_chunked_restarts_report_progress_and_do_not_change_the_answer():
+    seen = []
+    r = simulate_closed_loop(scalar_plant(), Proportional(), t_final_s=8.0, x0_plant=[1.0], chunk_s=2.5,
+                             failures=[StuckAt("u", 3.0, -0.4)], rtol=1e-11, atol=1e-13,
+                             progress=lambda t, T: seen.append((t, T)))
+    plain = simulate_closed_loop(scalar_plant(), Proportional(), t_final_s=8.0, x0_plant=[1.0],
+                                 failures=[StuckAt("u", 3.0, -0.4)], rtol=1e-11, atol=1e-13)
+    assert seen == [(2.5, 8.0), (3.0, 8.0), (5.0, 8.0), (7.5, 8.0), (8.0, 8.0)]
+    assert_allclose(r["x"], plain["x"], atol=1e-9)   # restarts change only the solver's error (rtol 1e-11)
