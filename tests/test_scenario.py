@@ -104,7 +104,7 @@ def test_cli_run_json_summary_and_files(capsys, tmp_path):
     assert summary["final_error_norm"] == pytest.approx(np.linalg.norm([xf[k] - xd[k] for k in xf]), rel=1e-12)
     assert summary["failures"] == [{"kind": "stuck", "input": "dar", "t_s": 20.0, "value": 0.0}]
     assert summary["duration_s"] == 40.0 and summary["recoverable"] is True
-    for name in ("history.csv", "summary.json", "states.png", "controls.png", "error_norm.png"):
+    for name in ("history.csv", "estimates.csv", "summary.json", "states.png", "controls.png", "error_norm.png"):
         assert (tmp_path / name).stat().st_size > 0
     header = (tmp_path / "history.csv").read_text().splitlines()[0].split(",")
     assert {"time_s", "v_ft_s", "phi_crad", "dtl_ft_s2", "error_norm_model_units"} <= set(header)

@@ -121,7 +121,9 @@ def register(sub) -> None:
     p.add_argument("--controller", choices=("adaptive", "lq"), default=None,
                    help="override the scenario's controller ('lq' is the fixed comparison)")
     p.add_argument("--duration", type=float, default=None, metavar="S", help="override the duration [s]")
-    p.add_argument("--out", default=None, metavar="DIR", help="write history.csv, summary.json and plots here")
+    p.add_argument("--out", default=None, metavar="DIR",
+                   help="write history.csv (states, desired states, errors, inputs), estimates.csv (adaptive "
+                        "parameter estimates), summary.json and PNG plots here")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.set_defaults(func=run)
 
@@ -135,7 +137,10 @@ def run(args) -> int:
         out.mkdir(parents=True, exist_ok=True)
         from ..plotting import plot_controls, plot_error_norm, plot_states
 
-        result.to_csv(out / "history.csv")
+        estimates = [n for n in result.names if n.startswith(("K_hat_", "kappa_hat_", "theta_hat_"))]
+        result.to_csv(out / "history.csv", names=[n for n in result.names if n not in estimates])
+        if estimates:
+            result.to_csv(out / "estimates.csv", names=estimates)
         (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
         plot_states(result, path=out / "states.png")
         plot_controls(result, path=out / "controls.png")
