@@ -1,13 +1,18 @@
 """Aircraft described as data (TOML), each with a ``*.sources.md`` file naming the source of every number.
 
 This folder is installed with flightsim as the package ``aircraft_data``; :func:`path` finds a bundled
-file whether flightsim runs from a checkout or from an installed distribution.
+file whether flightsim runs from a checkout or from an installed distribution. Besides aircraft it
+holds linear plants (``kind = "linear_plant"`` at the top of the file, loaded by
+:func:`flightsim.linear_plant.load_linear_plant`).
 """
 
 from __future__ import annotations
 
+import re
 from importlib import resources
 from pathlib import Path
+
+_LINEAR_PLANT = re.compile(r'^kind\s*=\s*"linear_plant"', re.MULTILINE)
 
 
 def path(filename: str) -> Path:
@@ -15,7 +20,17 @@ def path(filename: str) -> Path:
     return Path(str(resources.files(__name__).joinpath(filename)))
 
 
-def bundled_aircraft() -> list[str]:
-    """Names of the bundled aircraft (file stems of the ``*.toml`` files)."""
+def _bundled(linear: bool) -> list[str]:
     root = resources.files(__name__)
-    return sorted(p.name[: -len(".toml")] for p in root.iterdir() if p.name.endswith(".toml"))
+    return sorted(p.name[: -len(".toml")] for p in root.iterdir()
+                  if p.name.endswith(".toml") and bool(_LINEAR_PLANT.search(p.read_text())) == linear)
+
+
+def bundled_aircraft() -> list[str]:
+    """Names of the bundled aircraft (file stems of the ``*.toml`` files that are not linear plants)."""
+    return _bundled(linear=False)
+
+
+def bundled_linear_plants() -> list[str]:
+    """Names of the bundled linear plants (``kind = "linear_plant"``)."""
+    return _bundled(linear=True)

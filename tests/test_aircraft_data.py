@@ -67,3 +67,8 @@ def test_inertia_triangle_inequality(tmp_path):
     text = GOOD.replace("Izz_slug_ft2 = 49.7e6", "Izz_slug_ft2 = 90.0e6")  # Izz > Ixx + Iyy: impossible body
     with pytest.raises(AircraftDataError, match="triangle inequality"):
         load_aircraft(write(tmp_path, text))
+
+
+def test_linear_plants_are_listed_apart_from_aircraft():
+    assert aircraft_data.bundled_linear_plants() == ["paper_linear_plant"]
+    assert "paper_linear_plant" not in BUNDLED
