@@ -11,9 +11,9 @@ from __future__ import annotations
 import argparse
 import sys
 
-from . import demo, info, jsbsim_check, linearize, run, scenarios, trim
+from . import demo, info, jsbsim_check, linearize, run, scenarios, sweep, trim
 
-SUBCOMMANDS = [info, trim, linearize, scenarios, run, demo, jsbsim_check]
+SUBCOMMANDS = [info, trim, linearize, scenarios, run, demo, jsbsim_check, sweep]
 
 
 def build_parser() -> argparse.ArgumentParser:
