@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from flightsim.cli.run import run_scenario
+from flightsim.experiment import run_scenario
 from flightsim.closed_loop import SimulationDivergedError, fit_error_decay, simulate_closed_loop
 from flightsim.failures import LockedInPlace, StuckAt
 from flightsim.linear_plant import LinearPlant, load_linear_plant

@@ -15,7 +15,7 @@ import pytest
 from numpy.testing import assert_allclose
 
 from controllers.lq import design_lq, desired_final_state
-from flightsim.cli.run import run_scenario
+from flightsim.experiment import run_scenario
 from flightsim.linear_plant import load_linear_plant
 
 REF = Path(__file__).parent / "reference" / "paper_linear_plant.md"

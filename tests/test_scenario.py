@@ -110,11 +110,12 @@ def test_cli_run_json_summary_and_files(capsys, tmp_path):
     assert {"time_s", "v_ft_s", "phi_crad", "dtl_ft_s2", "error_norm_model_units"} <= set(header)
 
 
-def test_cli_run_lq_and_unavailable_plant(capsys):
+def test_cli_run_lq_and_unknown_scenario(capsys, tmp_path):
     assert main(["run", "paper-case-1", "--plant", "paper-linear", "--controller", "lq", "--duration", "30",
-                 "--json"]) == 0
+                 "--json", "--out", str(tmp_path)]) == 0
     summary = json.loads(capsys.readouterr().out)
     assert summary["controller"] == "lq" and summary["recoverable"] is False
     assert summary["unmatched_state_channels"].keys() == {"v"}
-    assert main(["run", "paper-case-1", "--plant", "nonlinear"]) == 2
-    assert "not available yet" in capsys.readouterr().err
+    assert main(["run", "paper-case-9", "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert "paper-case-9" in err and "Traceback" not in err
