@@ -35,7 +35,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a checkout without installing
 
-from flightsim.cli.run import run_scenario  # noqa: E402
+from flightsim.experiment import run_scenario  # noqa: E402
 from flightsim.jsbsim_plant import JSBSimPlant  # noqa: E402
 from flightsim.linearize import linearize  # noqa: E402
 from flightsim.plant import make_plant  # noqa: E402

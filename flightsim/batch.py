@@ -1,6 +1,6 @@
 """Batch runs: many variants of one scenario, varying failure time, stuck value and failure pattern.
 
-A failure study is many closed-loop runs (:func:`flightsim.cli.run.run_scenario`) of one base
+A failure study is many closed-loop runs (:func:`flightsim.experiment.run_scenario`) of one base
 scenario whose ``[[failures]]`` are replaced, per run, by a :class:`Variant`: the inputs of its
 ``pattern`` all stick at ``stuck_value`` (design-model units: crad for surfaces, ft/s^2 of thrust per
 unit mass for throttles, as the paper's model; the scenario's ``value_units = "model"``) from
@@ -105,7 +105,7 @@ class BatchSettings:
     scenario : Scenario
         Base scenario; its own failures are replaced by each variant's.
     plant_kind : str
-        As for :func:`flightsim.cli.run.run_scenario` (``'paper-linear'``, ``'nonlinear'``...).
+        As for :func:`flightsim.experiment.run_scenario` (``'paper-linear'``, ``'nonlinear'``...).
     controller_type : str or None
         Override the scenario's controller (``'adaptive'`` or ``'lq'``).
     duration_s : float or None
@@ -155,12 +155,30 @@ class RunRecord:
         return [getattr(self, f) for f in RECORD_FIELDS]
 
 
+_SETUPS: dict = {}
+"""Per-process cache of plant setups (trim, linearization, actuators), keyed by what they depend on."""
+
+
+def _setup(settings: BatchSettings):
+    """The plant setup of ``settings``, built once per process (the same for every variant of a study)."""
+    from .experiment import plant_setup
+
+    sc = settings.scenario
+    key = (settings.plant_kind, sc.aircraft, sc.linear_plant, sc.altitude_ft, sc.airspeed_ft_s)
+    if key not in _SETUPS:
+        _SETUPS.clear()  # one study at a time per worker
+        _SETUPS[key] = plant_setup(sc, settings.plant_kind)
+    return _SETUPS[key]
+
+
 def run_variant(variant: Variant, settings: BatchSettings) -> RunRecord:
     """Fly one variant; a run that diverges or fails to integrate gives a record with ``ok = False``.
 
-    A pure function of its arguments (what makes the table independent of the executor).
+    A pure function of its arguments (what makes the table independent of the executor): the plant
+    setup it reuses between calls is a deterministic function of the settings
+    (:func:`flightsim.experiment.plant_setup`).
     """
-    from .cli.run import run_scenario, summarize  # the public single-run API
+    from .experiment import run_scenario, summarize  # the public single-run API
 
     base = settings.scenario
     controller = settings.controller_type or base.controller.type
@@ -170,7 +188,8 @@ def run_variant(variant: Variant, settings: BatchSettings) -> RunRecord:
     t0 = time.perf_counter()
     try:
         result = run_scenario(variant.scenario(base), plant_kind=settings.plant_kind,
-                              controller_type=settings.controller_type, duration_s=settings.duration_s)
+                              controller_type=settings.controller_type, duration_s=settings.duration_s,
+                              setup=_setup(settings))
         s = summarize(result)
     except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:  # diverged, no trim, solver failure
         return RunRecord(**common, final_error_norm=math.nan, max_error_norm_after_failure=math.nan,

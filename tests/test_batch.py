@@ -19,7 +19,7 @@ from numpy.testing import assert_allclose
 from flightsim.batch import (RECORD_FIELDS, TIMING_FIELDS, BatchSettings, Variant, grid_variants, random_variants,
                              run_batch, run_variant)
 from flightsim.cli.main import main
-from flightsim.cli.run import run_scenario, summarize
+from flightsim.experiment import run_scenario, summarize
 from flightsim.scenario import load_scenario
 
 SHORT_S = 20.0

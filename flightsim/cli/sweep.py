@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from ..batch import BatchSettings, dask_executor, grid_variants, plot_batch, random_variants, run_batch
-from .run import PLANT_KINDS
+from ..experiment import PLANT_KINDS
 
 
 def parse_values(text: str, what: str) -> list[float]:
