@@ -166,6 +166,25 @@ class AdaptiveCompensator:
                    K_hat0=K0, kappa_hat0=k0, theta_hat0=t0, modification=modification,
                    sigma_leak=float(sigma_leak), state_names=names, state_units=units)
 
+    def __post_init__(self):
+        # Constants of the hot path, computed once (the runner calls output and derivatives at every
+        # right-hand-side evaluation). Each gives the same floating-point result as the expression it
+        # replaces: Gamma_i diagonal -> Gamma_i x is the elementwise product (the zero terms add exactly);
+        # B^T stays the transposed view (a contiguous copy takes another BLAS path and rounds differently).
+        n, m = self.B.shape
+        mr = self.kappa.shape[1]
+        c = {"_n": n, "_m": m, "_mr": mr, "_a": n, "_b": n + m * n, "_c": n + m * n + m * mr,
+             "_Bt": self.B.T, "_const_ref": isinstance(self.reference, ConstantReference)}
+        G = self.Gamma
+        diag = np.einsum("ijj->ij", G)
+        c["_Gamma_diag"] = diag.copy() if np.array_equal(G, diag[:, :, None] * np.eye(n)) else None
+        if c["_const_ref"]:
+            r = self.reference.value
+            c["_Bkr"] = self.B @ (self.kappa @ r)           # B kappa r_d of III.8
+            c["_gamma_r"] = self.gamma @ r                  # gamma_i r_d of III.11
+        for k, v in c.items():
+            object.__setattr__(self, k, v)
+
     @property
     def _sizes(self):
         n, m = self.B.shape
@@ -189,24 +208,41 @@ class AdaptiveCompensator:
 
     def output(self, t, xc, x) -> np.ndarray:
         """Control law III.9: v = K-hat x + kappa-hat r_d + theta-hat [design-model input units]."""
-        est = self.unpack(xc)
-        return est.K_hat @ x + est.kappa_hat @ self.reference(t) + est.theta_hat
+        xc = np.asarray(xc, dtype=float)
+        a, b, c, m = self._a, self._b, self._c, self._m
+        r = self.reference.value if self._const_ref else self.reference(t)
+        return xc[a:b].reshape(m, self._n) @ x + xc[b:c].reshape(m, self._mr) @ r + xc[c:]
 
     def derivatives(self, t, xc, x, u_applied) -> np.ndarray:
         """Reference system III.8 and adaptive laws III.10-III.12 (``u_applied`` is not used)."""
-        est = self.unpack(xc)
-        r = self.reference(t)
-        e = np.asarray(x, dtype=float) - est.x_d
-        s = self.B.T @ (self.design.P @ e)                  # s_i = e^T P b_i
-        xd_dot = self.design.A_cl @ est.x_d + self.B @ (self.kappa @ r)
-        K_dot = -(self.Gamma @ x) * s[:, None]              # row i: -Gamma_i x e^T P b_i   (III.10)
-        kappa_dot = -(self.gamma @ r) * s[:, None]          # row i: -gamma_i r_d e^T P b_i (III.11)
-        theta_dot = -self.lam * s                           # -lambda_i e^T P b_i           (III.12)
+        xc = np.asarray(xc, dtype=float)
+        x = np.asarray(x, dtype=float)
+        a, b, c, m, n = self._a, self._b, self._c, self._m, self._n
+        x_d = xc[:a]
+        e = x - x_d
+        s = self._Bt @ (self.design.P @ e)                  # s_i = e^T P b_i
+        out = np.empty(xc.shape[0])
+        if self._const_ref:
+            out[:a] = self.design.A_cl @ x_d + self._Bkr
+            gamma_r = self._gamma_r
+        else:
+            r = self.reference(t)
+            out[:a] = self.design.A_cl @ x_d + self.B @ (self.kappa @ r)
+            gamma_r = self.gamma @ r
+        Gx = self._Gamma_diag * x if self._Gamma_diag is not None else self.Gamma @ x
+        K_dot = out[a:b].reshape(m, n)
+        np.multiply(Gx, s[:, None], out=K_dot)              # row i: Gamma_i x e^T P b_i
+        np.negative(K_dot, out=K_dot)                       # (III.10)
+        kappa_dot = out[b:c].reshape(m, self._mr)
+        np.multiply(gamma_r, s[:, None], out=kappa_dot)     # row i: gamma_i r_d e^T P b_i
+        np.negative(kappa_dot, out=kappa_dot)               # (III.11)
+        out[c:] = -self.lam * s                             # -lambda_i e^T P b_i   (III.12)
         if self.modification == "sigma" and self.sigma_leak > 0:
+            est = self.unpack(xc)
             K_dot -= self.sigma_leak * np.einsum("ijk,ik->ij", self.Gamma, est.K_hat - self.K_hat0)
             kappa_dot -= self.sigma_leak * np.einsum("ijk,ik->ij", self.gamma, est.kappa_hat - self.kappa_hat0)
-            theta_dot -= self.sigma_leak * self.lam * (est.theta_hat - self.theta_hat0)
-        return self.pack(xd_dot, K_dot, kappa_dot, theta_dot)
+            out[c:] -= self.sigma_leak * self.lam * (est.theta_hat - self.theta_hat0)
+        return out
 
     def desired_state(self, t, xc) -> np.ndarray:
         """x_d(t), the first n elements of xc."""

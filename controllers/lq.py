@@ -160,16 +160,29 @@ class LQTracker:
                    model_state_units=tuple(model.state_units), model_input_names=tuple(model.input_names),
                    model_input_units=tuple(model.input_units))
 
+    def __post_init__(self):
+        # B kappa r_d and kappa r_d once for a constant reference (same values as computed per call)
+        const = isinstance(self.reference, ConstantReference)
+        object.__setattr__(self, "_const_ref", const)
+        if const:
+            kr = self.kappa @ self.reference.value
+            object.__setattr__(self, "_kr", kr)
+            object.__setattr__(self, "_Bkr", self.B @ kr)
+
     def initial_state(self) -> np.ndarray:
         """x_d(0) = 0: the aircraft starts at the equilibrium (paper sec. IV.B)."""
         return np.zeros(self.A.shape[0])
 
     def derivatives(self, t, xc, x, u_applied) -> np.ndarray:
         """Reference system III.8: x_d-dot = (A + B K) x_d + B kappa r_d."""
+        if self._const_ref:
+            return self.design.A_cl @ xc + self._Bkr
         return self.design.A_cl @ xc + self.B @ (self.kappa @ self.reference(t))
 
     def output(self, t, xc, x) -> np.ndarray:
         """Nominal control III.6: v = K x + kappa r_d [design-model input units]."""
+        if self._const_ref:
+            return self.design.K @ x + self._kr
         return self.design.K @ x + self.kappa @ self.reference(t)
 
     def desired_state(self, t, xc) -> np.ndarray:

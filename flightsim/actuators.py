@@ -53,6 +53,11 @@ class Actuators:
             i = int(bad[0])
             raise ValueError(f"actuator {INPUT_NAMES[i]!r}: minimum {self.minimum[i]} > maximum {self.maximum[i]}")
         object.__setattr__(self, "dynamic", np.flatnonzero(self.time_constant_s > 0))
+        # per-call constants of the dynamic actuators (the closed loop evaluates them every step)
+        d = self.dynamic
+        object.__setattr__(self, "_tau_dynamic", self.time_constant_s[d].copy())
+        object.__setattr__(self, "_rate_dynamic", self.rate_max[d].copy())
+        object.__setattr__(self, "_neg_rate_dynamic", -self.rate_max[d])
 
     @classmethod
     def from_aircraft(cls, aircraft: Aircraft, *, dynamics: bool = True) -> "Actuators":
@@ -98,10 +103,13 @@ class Actuators:
 
     def derivatives(self, command, state) -> np.ndarray:
         """Rates of the dynamic actuators, eq. (1) of this module."""
-        d = self.dynamic
-        target = self.limit(command)[d]
-        rate = (target - state) / self.time_constant_s[d]
-        return np.clip(rate, -self.rate_max[d], self.rate_max[d])
+        target = self.limit(command)[self.dynamic]
+        return self._rates(target, state)
+
+    def _rates(self, target, state) -> np.ndarray:
+        """Eq. (1) given the limited commands of the dynamic actuators (np.clip without its overhead)."""
+        rate = (target - state) / self._tau_dynamic
+        return np.minimum(np.maximum(rate, self._neg_rate_dynamic), self._rate_dynamic)
 
     def at_limit(self, positions, tolerance: float = 1e-9) -> np.ndarray:
         """Which inputs sit at a position limit (within ``tolerance`` in their unit)."""
@@ -148,11 +156,18 @@ class ActuatedPlant:
 
     def derivatives(self, t: float, x, u_command) -> np.ndarray:
         n = len(STATE_NAMES)
+        act = self.actuators
         xp, xa = x[:n], x[n:]
-        dxp = self.plant.derivatives(t, xp, self.actuators.positions(u_command, xa))
-        if not self.actuators.n_states:
-            return dxp
-        return np.concatenate([dxp, self.actuators.derivatives(u_command, xa)])
+        limited = act.limit(u_command)          # once for both the positions and the servo rates
+        d = act.dynamic
+        if not d.size:
+            return self.plant.derivatives(t, xp, limited)
+        target = limited[d]
+        limited[d] = xa                         # now the positions (Actuators.positions)
+        out = np.empty(n + d.size)
+        out[:n] = self.plant.derivatives(t, xp, limited)
+        out[n:] = act._rates(target, xa)
+        return out
 
     def outputs(self, t: float, x, u_command) -> dict[str, float]:
         n = len(STATE_NAMES)

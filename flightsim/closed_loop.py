@@ -29,6 +29,7 @@ when the coordinates are not the identity, the plant state and input as ``plant_
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 
@@ -37,7 +38,7 @@ from scipy.integrate import solve_ivp
 
 from controllers.base import check_controller, desired_state_or_none
 
-from .failures import LockedInPlace, apply_failures, check_failures, failure_pattern
+from .failures import LockedInPlace, check_failures, failure_pattern
 from .results import SimResult
 from .state import INPUT_NAMES, INPUT_UNITS, STATE_NAMES, STATE_UNITS
 
@@ -159,29 +160,50 @@ def simulate_closed_loop(plant, controller, *, t_final_s: float, model=None, coo
     m_p = len(coords.input_from_paper(np.zeros(len(vn))))
     un, uu = _labels(plant, "input", m_p, INPUT_NAMES, INPUT_UNITS, "u")
     pending = check_failures(failures, un)
-    limiter = input_limiter if input_limiter is not None else (lambda t, u: u)
     cn = tuple(controller.state_names)
     state_labels = pn + tuple(f"controller {c}" for c in cn)
+    # The right-hand side runs thousands of times per run: bound methods are looked up once, and each
+    # segment's failures are reduced once to (input index, effective-position function) pairs. The
+    # arithmetic is that of apply_failures and the components' own methods, in the same order.
+    to_paper, from_paper, input_to_paper = coords.state_to_paper, coords.input_from_paper, coords.input_to_paper
+    ctrl_output, ctrl_derivatives = controller.output, controller.derivatives
+    plant_derivatives = plant.derivatives
+    failure_maps: dict = {}
+
+    def failure_map(active):
+        fm = failure_maps.get(active)
+        if fm is None:
+            fm = failure_maps[active] = tuple((un.index(f.input_name), f.effective) for f in active)
+        return fm
 
     def effective_input(t, y, active):
-        x = coords.state_to_paper(y[:n_p])
-        v = controller.output(t, y[n_p:], x)
-        u_cmd = coords.input_from_paper(v)
-        return x, v, limiter(t, apply_failures(active, u_cmd, un))
+        x = to_paper(y[:n_p])
+        v = ctrl_output(t, y[n_p:], x)
+        u = from_paper(v)
+        fm = failure_map(active)
+        if fm:
+            u = np.array(u, dtype=float)  # a copy: u may be v itself (identity coordinates)
+            for i, effective in fm:
+                u[i] = effective(u[i])
+        if input_limiter is not None:
+            u = input_limiter(t, u)
+        return x, v, u
+
+    n_y = n_p + len(cn)
 
     def rhs(t, y, active):
         x, v, u = effective_input(t, y, active)
-        dxp = plant.derivatives(t, y[:n_p], u)
-        dxc = controller.derivatives(t, y[n_p:], x, coords.input_to_paper(u))
-        dy = np.concatenate([dxp, dxc])
-        if not np.all(np.isfinite(dy)):
+        dy = np.empty(n_y)
+        dy[:n_p] = plant_derivatives(t, y[:n_p], u)
+        dy[n_p:] = ctrl_derivatives(t, y[n_p:], x, input_to_paper(u))
+        if not math.isfinite(dy @ dy) and not np.all(np.isfinite(dy)):  # the dot product: one cheap test
             k = int(np.flatnonzero(~np.isfinite(dy))[0])
             raise SimulationDivergedError(f"non-finite derivative of {state_labels[k]} at t = {t:.6g} s")
         return dy
 
     def too_large(t, y, active):
-        z = np.concatenate([np.abs(coords.state_to_paper(y[:n_p])), np.abs(y[n_p:])])
-        return divergence_limit - np.max(z)
+        z = np.max(np.abs(to_paper(y[:n_p])))
+        return divergence_limit - (max(z, np.max(np.abs(y[n_p:]))) if n_y > n_p else z)
 
     too_large.terminal = True
 

@@ -46,6 +46,9 @@ PAPER_STATE_INDEX: tuple[int, ...] = tuple(int(S[n]) for n in PAPER_STATE_NAMES)
 
 _STATE_SCALE = np.array([1.0 if unit == "ft/s" else CRAD_PER_RAD for unit in PAPER_STATE_UNITS])
 _INPUT_INDEX = tuple(int(U[n]) for n in PAPER_INPUT_NAMES)
+# index arrays built once: fancy indexing with a list converts it to an array on every call
+_STATE_IDX = np.array(PAPER_STATE_INDEX, dtype=np.intp)
+_INPUT_IDX = np.array(_INPUT_INDEX, dtype=np.intp)
 
 
 @dataclass(frozen=True, eq=False)
@@ -92,12 +95,21 @@ class PaperCoordinates:
         scale.setflags(write=False)
         return cls(x_trim=x0, u_trim=u0, state_scale=scale, input_scale=input_scale)
 
+    def __post_init__(self):
+        # derived constants of the hot path (the closed loop converts every right-hand-side evaluation)
+        x_trim_paper = np.asarray(self.x_trim, dtype=float)[_STATE_IDX]
+        u_trim_paper = np.asarray(self.u_trim, dtype=float)[_INPUT_IDX]
+        for a in (x_trim_paper, u_trim_paper):
+            a.setflags(write=False)
+        object.__setattr__(self, "_x_trim_paper", x_trim_paper)
+        object.__setattr__(self, "_u_trim_paper", u_trim_paper)
+
     # ----------------------------------------------------------------------- states
     def state_to_paper(self, x_full) -> np.ndarray:
         """Plant state(s) (..., 12) [plant units] -> paper perturbation state(s) (..., 9) [paper units]."""
-        x_full = _check(x_full, N_STATES, "x_full")
-        idx = list(PAPER_STATE_INDEX)
-        return (x_full[..., idx] - self.x_trim[idx]) * self.state_scale
+        if type(x_full) is not np.ndarray or x_full.ndim != 1 or x_full.shape[0] != N_STATES:
+            x_full = _check(x_full, N_STATES, "x_full")
+        return (x_full[..., _STATE_IDX] - self._x_trim_paper) * self.state_scale
 
     def state_from_paper(self, x_paper, *, navigation_ft=None) -> np.ndarray:
         """Paper perturbation state(s) (..., 9) -> plant state(s) (..., 12).
@@ -111,7 +123,7 @@ class PaperCoordinates:
         """
         x_paper = _check(x_paper, len(PAPER_STATE_NAMES), "x_paper")
         out = np.broadcast_to(self.x_trim, x_paper.shape[:-1] + (N_STATES,)).copy()
-        out[..., list(PAPER_STATE_INDEX)] += x_paper / self.state_scale
+        out[..., _STATE_IDX] += x_paper / self.state_scale
         if navigation_ft is not None:
             out[..., [S.x_north, S.y_east, S.h]] = np.asarray(navigation_ft, dtype=float)
         return out
@@ -119,15 +131,18 @@ class PaperCoordinates:
     # ----------------------------------------------------------------------- inputs
     def input_to_paper(self, u_full) -> np.ndarray:
         """Plant input(s) (..., 6) [rad, throttle fraction] -> paper input(s) (..., 6) [crad, ft/s^2]."""
-        u_full = _check(u_full, N_INPUTS, "u_full")
-        idx = list(_INPUT_INDEX)
-        return (u_full[..., idx] - self.u_trim[idx]) * self.input_scale
+        if type(u_full) is not np.ndarray or u_full.ndim != 1 or u_full.shape[0] != N_INPUTS:
+            u_full = _check(u_full, N_INPUTS, "u_full")
+        return (u_full[..., _INPUT_IDX] - self._u_trim_paper) * self.input_scale
 
     def input_from_paper(self, v_paper) -> np.ndarray:
         """Paper input(s) (..., 6) [crad, ft/s^2] -> plant input(s) (..., 6) [rad, throttle fraction]."""
         v_paper = _check(v_paper, N_INPUTS, "v_paper")
-        out = np.broadcast_to(self.u_trim, v_paper.shape).copy()
-        out[..., list(_INPUT_INDEX)] += v_paper / self.input_scale
+        if v_paper.ndim == 1:
+            out = np.array(self.u_trim, dtype=float)
+        else:
+            out = np.broadcast_to(self.u_trim, v_paper.shape).copy()
+        out[..., _INPUT_IDX] += v_paper / self.input_scale
         return out
 
     # ----------------------------------------------------------------------- Jacobians
