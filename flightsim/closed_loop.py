@@ -91,7 +91,7 @@ def simulate_closed_loop(plant, controller, *, t_final_s: float, model=None, coo
                          x0_plant=None, input_limiter=None, sample_dt_s: float = 0.1, method: str = "RK45",
                          rtol: float = 1e-8, atol: float = 1e-10, max_step_s: float = 1.0,
                          divergence_limit: float = 1e6, chunk_s: float | None = None, progress=None,
-                         meta: dict | None = None) -> SimResult:
+                         meta: dict | None = None, compiled: bool = True) -> SimResult:
     """Fly ``plant`` under ``controller`` through ``failures`` for ``t_final_s`` seconds.
 
     Parameters
@@ -125,6 +125,12 @@ def simulate_closed_loop(plant, controller, *, t_final_s: float, model=None, coo
         Called after each integration segment (failure or chunk boundary) with the time reached.
     meta : dict, optional
         Extra description stored in the result.
+    compiled : bool
+        With ``method="RK45"``, integrate with the compiled closed loop of :mod:`flightsim.jit_loop`
+        where the components have a compiled form (numba installed; the configurations of
+        :func:`flightsim.experiment.plant_setup`): the same equations and the same RK45 algorithm, to
+        round-off, about 20 times faster. False always uses ``solve_ivp`` with the Python components
+        (the reference path). ``meta['solver']['compiled']`` says which ran.
 
     Returns
     -------
@@ -212,6 +218,11 @@ def simulate_closed_loop(plant, controller, *, t_final_s: float, model=None, coo
         raise ValueError(f"chunk_s = {chunk_s!r}: expected a positive interval [s] or None")
     bounds = _segment_times(pending, t_final_s, chunk_s)
     grid = np.unique(np.concatenate([np.arange(0.0, t_final_s, sample_dt_s), bounds]))
+    fast = None
+    if compiled and method == "RK45":
+        from .jit_loop import compile_closed_loop
+        fast = compile_closed_loop(plant, controller, coords, input_limiter=input_limiter, input_names=un)
+    compiled_segments = 0
     active: tuple = ()
     samples_t, samples_y, samples_active = [], [], []
     nfev = 0
@@ -227,22 +238,31 @@ def simulate_closed_loop(plant, controller, *, t_final_s: float, model=None, coo
             pending = tuple(f for f in pending if f not in starting)
         last = k == len(bounds) - 2
         t_eval = grid[(grid >= t0) & (grid <= t1)]
-        sol = solve_ivp(rhs, (t0, t1), y, method=method, t_eval=t_eval, rtol=rtol, atol=atol,
-                        max_step=max_step_s, events=too_large, args=(active,))
-        nfev += sol.nfev
-        if sol.status != 0:
-            _raise_diverged(sol, t0, y, n_p, coords, xn + cn, divergence_limit)
-        y = sol.y[:, -1]
-        keep = slice(None) if last else slice(0, sol.t.size - 1)   # t1 is recorded by the next segment
-        samples_t.append(sol.t[keep])
-        samples_y.append(sol.y[:, keep])
-        samples_active.extend([active] * sol.t[keep].size)
+        seg = None if fast is None else fast.solve_segment(
+            t0, t1, y, t_eval, active=active, rtol=rtol, atol=atol, max_step_s=max_step_s,
+            divergence_limit=divergence_limit)
+        if seg is not None:
+            seg_t, seg_y = t_eval, seg[0]
+            nfev += seg[1]
+            compiled_segments += 1
+        else:  # the reference path (also re-flies a segment the compiled loop handed back)
+            sol = solve_ivp(rhs, (t0, t1), y, method=method, t_eval=t_eval, rtol=rtol, atol=atol,
+                            max_step=max_step_s, events=too_large, args=(active,))
+            nfev += sol.nfev
+            if sol.status != 0:
+                _raise_diverged(sol, t0, y, n_p, coords, xn + cn, divergence_limit)
+            seg_t, seg_y = sol.t, sol.y
+        y = seg_y[:, -1]
+        keep = slice(None) if last else slice(0, seg_t.size - 1)   # t1 is recorded by the next segment
+        samples_t.append(seg_t[keep])
+        samples_y.append(seg_y[:, keep])
+        samples_active.extend([active] * seg_t[keep].size)
         if progress is not None:
             progress(t1, t_final_s)
     t_all = np.concatenate(samples_t)
     Y = np.concatenate(samples_y, axis=1)
     result = _record(t_all, Y, samples_active, n_p, effective_input, controller, coords, identity,
-                     (xn, xu, vn, vu), (pn, pu, un, uu))
+                     (xn, xu, vn, vu), (pn, pu, un, uu), None if fast is None else fast.signals)
     series, units = result
     final_pattern = failure_pattern(active, un, t_final_s)
     info = dict(meta or {})
@@ -252,7 +272,9 @@ def simulate_closed_loop(plant, controller, *, t_final_s: float, model=None, coo
         "model_state_names": list(xn), "model_state_units": list(xu),
         "model_input_names": list(vn), "model_input_units": list(vu),
         "controller": type(controller).__name__, "plant": getattr(plant, "name", type(plant).__name__),
-        "solver": {"method": method, "rtol": rtol, "atol": atol, "max_step_s": max_step_s, "nfev": nfev},
+        "solver": {"method": method, "rtol": rtol, "atol": atol, "max_step_s": max_step_s, "nfev": nfev,
+                   "compiled": compiled_segments == len(bounds) - 1,
+                   "compiled_segments": compiled_segments, "segments": len(bounds) - 1},
         "wall_time_s": time.perf_counter() - wall0, "final_y": Y[:, -1].copy(), "n_plant_states": n_p,
     })
     return SimResult(t_s=t_all, series=series, units=units, meta=info)
@@ -269,7 +291,8 @@ def _raise_diverged(sol, t0, y, n_p, coords, names, divergence_limit):
                                   f"exceeds the divergence limit {divergence_limit:g}")
 
 
-def _record(t_all, Y, actives, n_p, effective_input, controller, coords, identity, model_labels, plant_labels):
+def _record(t_all, Y, actives, n_p, effective_input, controller, coords, identity, model_labels, plant_labels,
+            batch_signals=None):
     xn, xu, vn, vu = model_labels
     pn, pu, un, uu = plant_labels
     N = t_all.size
@@ -278,10 +301,22 @@ def _record(t_all, Y, actives, n_p, effective_input, controller, coords, identit
     V = np.empty((N, len(vn)))
     UA = np.empty((N, len(vn)))
     UP = np.empty((N, len(un)))
+    start = 0
+    while start < N:  # runs of samples under the same failures: one batch call each where compiled
+        stop = start + 1
+        while stop < N and actives[stop] is actives[start]:
+            stop += 1
+        batch = None if batch_signals is None else batch_signals(Y[:, start:stop], actives[start])
+        if batch is not None:
+            X[start:stop], V[start:stop], UP[start:stop] = batch
+            UA[start:stop] = coords.input_to_paper(UP[start:stop])
+        else:
+            for k in range(start, stop):
+                x, v, u = effective_input(t_all[k], Y[:, k], actives[k])
+                X[k], V[k], UP[k] = x, v, u
+                UA[k] = coords.input_to_paper(u)
+        start = stop
     for k in range(N):
-        x, v, u = effective_input(t_all[k], Y[:, k], actives[k])
-        X[k], V[k], UP[k] = x, v, u
-        UA[k] = coords.input_to_paper(u)
         xd = desired_state_or_none(controller, t_all[k], Y[n_p:, k])
         if xd is not None:
             XD[k] = xd

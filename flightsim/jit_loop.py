@@ -1,0 +1,481 @@
+"""Compiled closed loop: plant, servos, coordinates, controller and failures in one numba function,
+integrated by a compiled copy of scipy's RK45.
+
+:func:`flightsim.closed_loop.simulate_closed_loop` stays the one place plant, controller and failures
+meet: it asks :func:`compile_closed_loop` for a compiled form of the components it was given, and
+uses it segment by segment when there is one. There is one for the configurations
+:func:`flightsim.experiment.plant_setup` builds:
+
+- plant: a :class:`~flightsim.plant.Plant` behind :class:`~flightsim.actuators.Actuators`
+  (:class:`~flightsim.actuators.ActuatedPlant`) or a :class:`~flightsim.linear_plant.LinearPlant`;
+- coordinates: :class:`~flightsim.coordinates.PaperCoordinates` of the first 12 states, or identity;
+- controller: :class:`~controllers.adaptive.AdaptiveCompensator` (diagonal Gamma_i, no leakage) or
+  :class:`~controllers.lq.LQTracker`, with a constant reference;
+- failures: stuck, resolved locked, hard-over, engine-out (constant effective position) and loss of
+  effectiveness (scaled command); no ``input_limiter``.
+
+Anything else returns None and the runner uses the Python components with ``solve_ivp``. The
+compiled form computes the same signal path as the runner (module docstring of
+:mod:`flightsim.closed_loop`) from the same constants; the plant is :mod:`flightsim.jit_plant`.
+
+The integrator reproduces ``solve_ivp(method="RK45", t_eval=...)``: the Dormand-Prince 5(4) tableau,
+scipy's initial step selection, error norm, step-size controller (safety 0.9, factors 0.2-10, no
+growth after a rejection), ``max_step``, and the quartic dense output for the sample times. Sums are
+taken in a fixed order, so results agree with scipy's to round-off, not bit for bit.
+If a step leaves the divergence limit, a derivative is not finite, or the step size underflows, the
+segment is handed back (status != 0) and the runner re-flies it with scipy, which raises the
+runner's own error message.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .jit_plant import AVAILABLE, njit, plant_parameters, plant_rhs
+
+# RK45 (Dormand-Prince) coefficients, as scipy.integrate.RK45
+_C = np.array([0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1])
+_A = np.array([[0, 0, 0, 0, 0], [1 / 5, 0, 0, 0, 0], [3 / 40, 9 / 40, 0, 0, 0], [44 / 45, -56 / 15, 32 / 9, 0, 0],
+               [19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729, 0],
+               [9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656]])
+_B = np.array([35 / 384, 0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84])
+_E = np.array([-71 / 57600, 0, 71 / 16695, -71 / 1920, 17253 / 339200, -22 / 525, 1 / 40])
+_P = np.array([
+    [1, -8048581381 / 2820520608, 8663915743 / 2820520608, -12715105075 / 11282082432],
+    [0, 0, 0, 0],
+    [0, 131558114200 / 32700410799, -68118460800 / 10900136933, 87487479700 / 32700410799],
+    [0, -1754552775 / 470086768, 14199869525 / 1410260304, -10690763975 / 1880347072],
+    [0, 127303824393 / 49829197408, -318862633887 / 49829197408, 701980252875 / 199316789632],
+    [0, -282668133 / 205662961, 2019193451 / 616988883, -1453857185 / 822651844],
+    [0, 40617522 / 29380423, -110615467 / 29380423, 69997945 / 29380423]])
+_SAFETY, _MIN_FACTOR, _MAX_FACTOR, _ERROR_EXPONENT = 0.9, 0.2, 10.0, -1.0 / 5.0
+
+PLANT_6DOF, PLANT_LINEAR = 0, 1
+CONTROLLER_ADAPTIVE, CONTROLLER_LQ = 0, 1
+FAIL_CONSTANT, FAIL_SCALE = 0, 1
+STATUS_OK, STATUS_HANDED_BACK = 0, 1
+
+
+@njit
+def signals(y, L, C, F, x, v, u):
+    """The runner's signal path at state y: model state x, command v (model units), plant input u
+    after the failures (written into the work arrays)."""
+    kinds, sidx, xtrim, sscale, utrim, iscale, iidx = L[0], L[1], L[2], L[3], L[4], L[5], L[6]
+    K, kr, rvec = C[0], C[1], C[9]
+    op_idx, op_kind, op_val = F
+    plant_kind, ctrl_kind, n_p = kinds[0], kinds[1], kinds[2]
+    n, m = x.size, v.size
+    # x = coordinates.state_to_paper(y[:n_p])
+    if plant_kind == PLANT_6DOF:
+        for i in range(n):
+            x[i] = (y[sidx[i]] - xtrim[i]) * sscale[i]
+    else:
+        for i in range(n):
+            x[i] = y[i]
+    # v = controller.output(t, xc, x)  (III.6 / III.9)
+    if ctrl_kind == CONTROLLER_ADAPTIVE:
+        mr = rvec.size
+        a, b = n_p + n, n_p + n + m * n
+        c = b + m * mr
+        for i in range(m):
+            s1 = 0.0
+            for j in range(n):
+                s1 += y[a + i * n + j] * x[j]
+            s2 = 0.0
+            for k in range(mr):
+                s2 += y[b + i * mr + k] * rvec[k]
+            v[i] = (s1 + s2) + y[c + i]
+    else:
+        for i in range(m):
+            s1 = 0.0
+            for j in range(n):
+                s1 += K[i, j] * x[j]
+            v[i] = s1 + kr[i]
+    # u = coordinates.input_from_paper(v), then the failures in order (III.3)
+    if plant_kind == PLANT_6DOF:
+        for i in range(u.size):
+            u[i] = utrim[i]
+        for i in range(m):
+            u[iidx[i]] += v[i] / iscale[i]
+    else:
+        for i in range(m):
+            u[i] = v[i]
+    for k in range(op_idx.size):
+        if op_kind[k] == FAIL_CONSTANT:
+            u[op_idx[k]] = op_val[k]
+        else:
+            u[op_idx[k]] = op_val[k] * u[op_idx[k]]
+
+
+@njit
+def loop_rhs(t, y, P, L, C, F, dy, x, v, u):
+    """Closed-loop derivative of y = [plant (and servo) states, controller states] into ``dy``.
+
+    Work arrays ``x`` (model state), ``v`` (command, model units), ``u`` (plant input) are filled too.
+    Returns False when a derivative is not finite.
+    """
+    kinds, lo, hi, dyn, tau, rate, A_lin, B_lin = L[0], L[7], L[8], L[9], L[10], L[11], L[12], L[13]
+    A_cl, Bkr, Pm, Bt, Gd, gam_r, lam, rvec = C[2], C[3], C[4], C[5], C[6], C[7], C[8], C[9]
+    plant_kind, ctrl_kind, n_p = kinds[0], kinds[1], kinds[2]
+    n, m = x.size, v.size
+    signals(y, L, C, F, x, v, u)  # x, v, u of the signal path
+    # plant derivatives
+    if plant_kind == PLANT_6DOF:
+        pf, aero_const, aero_idx, aero_val, aero_count, aero_ad, engines = P
+        pos = np.empty(u.size)
+        for i in range(u.size):
+            pos[i] = min(max(u[i], lo[i]), hi[i])            # Actuators.limit
+        for k in range(dyn.size):                            # Actuators eq. (1) on the limited command
+            xa = y[12 + k]
+            r_k = (pos[dyn[k]] - xa) / tau[k]
+            dy[12 + k] = min(max(r_k, -rate[k]), rate[k])
+            pos[dyn[k]] = xa                                 # servo position drives the plant
+        plant_rhs(y[:12], pos, pf, aero_const, aero_idx, aero_val, aero_count, aero_ad, engines, dy[:12])
+    else:
+        for i in range(n_p):
+            s1 = 0.0
+            for j in range(n_p):
+                s1 += A_lin[i, j] * y[j]
+            s2 = 0.0
+            for j in range(u.size):
+                s2 += B_lin[i, j] * u[j]
+            dy[i] = s1 + s2
+    # controller derivatives (III.8, III.10-III.12)
+    if ctrl_kind == CONTROLLER_ADAPTIVE:
+        mr = rvec.size
+        a, b = n_p + n, n_p + n + m * n
+        c = b + m * mr
+        e = np.empty(n)
+        for i in range(n):
+            e[i] = x[i] - y[n_p + i]
+        pe = np.empty(n)
+        for i in range(n):
+            s1 = 0.0
+            for j in range(n):
+                s1 += Pm[i, j] * e[j]
+            pe[i] = s1
+        for i in range(n):
+            s1 = 0.0
+            for j in range(n):
+                s1 += A_cl[i, j] * y[n_p + j]
+            dy[n_p + i] = s1 + Bkr[i]
+        for i in range(m):
+            s_i = 0.0
+            for j in range(n):
+                s_i += Bt[i, j] * pe[j]
+            for j in range(n):
+                dy[a + i * n + j] = -(Gd[i, j] * x[j]) * s_i
+            for k in range(mr):
+                dy[b + i * mr + k] = -gam_r[i, k] * s_i
+            dy[c + i] = -lam[i] * s_i
+    else:
+        for i in range(n):
+            s1 = 0.0
+            for j in range(n):
+                s1 += A_cl[i, j] * y[n_p + j]
+            dy[n_p + i] = s1 + Bkr[i]
+    total = 0.0
+    for i in range(dy.size):
+        total += dy[i] * dy[i]
+    return math.isfinite(total)
+
+
+@njit
+def signals_many(Y, L, C, F, X, V, U):
+    """:func:`signals` for each column of Y into the rows of X, V, U."""
+    for k in range(Y.shape[1]):
+        signals(Y[:, k].copy(), L, C, F, X[k], V[k], U[k])
+
+
+@njit
+def _rms(a):
+    s = 0.0
+    for i in range(a.size):
+        s += a[i] * a[i]
+    return math.sqrt(s) / a.size ** 0.5
+
+
+@njit
+def _too_large(y, x, n_p, limit):
+    """The runner's divergence event function: limit - max(|model state|, |controller state|)."""
+    z = 0.0
+    for i in range(x.size):
+        z = max(z, abs(x[i]))
+    for i in range(n_p, y.size):
+        z = max(z, abs(y[i]))
+    return limit - z
+
+
+@njit
+def rk45_segment(t0, t1, y0, t_eval, rtol, atol, max_step, limit, P, L, C, F, n_model, m_model, n_input):
+    """Integrate the closed loop from t0 to t1 [s] as ``solve_ivp(method='RK45', t_eval=t_eval)``.
+
+    Returns ``(status, nfev, Y)`` with Y (n, len(t_eval)) the states at ``t_eval``; status 1 means
+    "hand the segment back" (divergence limit crossed, non-finite derivative, step too small).
+    """
+    n = y0.size
+    n_p = L[0][2]
+    x, v, u = np.empty(n_model), np.empty(m_model), np.empty(n_input)
+    Y = np.empty((n, t_eval.size))
+    K = np.empty((7, n))
+    y = y0.copy()
+    f = np.empty(n)
+    if not loop_rhs(t0, y, P, L, C, F, f, x, v, u):
+        return STATUS_HANDED_BACK, 1, Y
+    nfev = 1
+    if _too_large(y, x, n_p, limit) <= 0.0:
+        return STATUS_HANDED_BACK, nfev, Y
+    # scipy.integrate._ivp.common.select_initial_step (order 4 error estimator)
+    scale = atol + np.abs(y) * rtol
+    d0, d1 = _rms(y / scale), _rms(f / scale)
+    h0 = 1e-6 if (d0 < 1e-5 or d1 < 1e-5) else 0.01 * d0 / d1
+    interval = abs(t1 - t0)
+    h0 = min(h0, interval)
+    y1 = y + h0 * f
+    f1 = np.empty(n)
+    ok = loop_rhs(t0 + h0, y1, P, L, C, F, f1, x, v, u)
+    nfev += 1
+    if not ok:
+        return STATUS_HANDED_BACK, nfev, Y
+    d2 = _rms((f1 - f) / scale) / h0
+    if d1 <= 1e-15 and d2 <= 1e-15:
+        h1 = max(1e-6, h0 * 1e-3)
+    else:
+        h1 = (0.01 / max(d1, d2)) ** (1.0 / 5.0)
+    h_abs = min(100 * h0, h1, interval, max_step)
+
+    t = t0
+    i_eval = 0
+    y_stage = np.empty(n)
+    y_new = np.empty(n)
+    while True:
+        if t >= t1:
+            break
+        min_step = 10 * abs(np.nextafter(t, np.inf) - t)
+        if h_abs > max_step:
+            h_abs = max_step
+        elif h_abs < min_step:
+            h_abs = min_step
+        rejected = False
+        while True:
+            if h_abs < min_step:
+                return STATUS_HANDED_BACK, nfev, Y
+            t_new = t + h_abs
+            if t_new - t1 > 0:
+                t_new = t1
+            h = t_new - t
+            h_abs = abs(h)
+            # rk_step
+            K[0, :] = f
+            for s in range(1, 6):
+                for i in range(n):
+                    acc = 0.0
+                    for j in range(s):
+                        acc += K[j, i] * _A[s, j]
+                    y_stage[i] = y[i] + acc * h
+                if not loop_rhs(t + _C[s] * h, y_stage, P, L, C, F, K[s], x, v, u):
+                    return STATUS_HANDED_BACK, nfev + s, Y
+            for i in range(n):
+                acc = 0.0
+                for j in range(6):
+                    acc += K[j, i] * _B[j]
+                y_new[i] = y[i] + h * acc
+            ok = loop_rhs(t + h, y_new, P, L, C, F, K[6], x, v, u)
+            nfev += 6
+            if not ok:
+                return STATUS_HANDED_BACK, nfev, Y
+            # error norm
+            err2 = 0.0
+            for i in range(n):
+                acc = 0.0
+                for j in range(7):
+                    acc += K[j, i] * _E[j]
+                sc = atol + max(abs(y[i]), abs(y_new[i])) * rtol
+                e_i = acc * h / sc
+                err2 += e_i * e_i
+            error_norm = math.sqrt(err2) / n ** 0.5
+            if error_norm < 1:
+                factor = _MAX_FACTOR if error_norm == 0 else min(_MAX_FACTOR, _SAFETY * error_norm ** _ERROR_EXPONENT)
+                if rejected:
+                    factor = min(1.0, factor)
+                h_abs *= factor
+                break
+            h_abs *= max(_MIN_FACTOR, _SAFETY * error_norm ** _ERROR_EXPONENT)
+            rejected = True
+        # accepted: the divergence event at the new point (evaluated on the step's end state, as solve_ivp)
+        t_old = t
+        t = t_new
+        if _too_large(y_new, x, n_p, limit) <= 0.0:
+            return STATUS_HANDED_BACK, nfev, Y
+        # dense output at the sample times in (t_old, t]  (RkDenseOutput: y_old + h Q [x, x^2, x^3, x^4])
+        while i_eval < t_eval.size and t_eval[i_eval] <= t:
+            xi = (t_eval[i_eval] - t_old) / h
+            p1 = xi
+            p2 = p1 * xi
+            p3 = p2 * xi
+            p4 = p3 * xi
+            for i in range(n):
+                q1 = q2 = q3 = q4 = 0.0
+                for j in range(7):
+                    kj = K[j, i]
+                    q1 += kj * _P[j, 0]
+                    q2 += kj * _P[j, 1]
+                    q3 += kj * _P[j, 2]
+                    q4 += kj * _P[j, 3]
+                Y[i, i_eval] = h * (q1 * p1 + q2 * p2 + q3 * p3 + q4 * p4) + y[i]
+            i_eval += 1
+        for i in range(n):
+            y[i] = y_new[i]
+            f[i] = K[6, i]
+    return STATUS_OK, nfev, Y
+
+
+# ----------------------------------------------------------------------------- building from components
+class CompiledLoop:
+    """The compiled form of one closed loop (build it with :func:`compile_closed_loop`)."""
+
+    def __init__(self, P, L, C, n_model, m_model, n_input, input_names):
+        self.P, self.L, self.C = P, L, C
+        self.n_model, self.m_model, self.n_input = n_model, m_model, n_input
+        self.input_names = tuple(input_names)
+        self._ops: dict = {}
+
+    def failure_ops(self, active):
+        """The active failures as (input index, kind, value) arrays, or None if one has no compiled form."""
+        from . import failures as fl
+
+        if active in self._ops:
+            return self._ops[active]
+        idx, kind, val = [], [], []
+        for f in active:
+            if type(f) is fl.StuckAt:
+                k, value = FAIL_CONSTANT, f.value
+            elif type(f) is fl.HardOver:
+                k, value = FAIL_CONSTANT, f.limit_value
+            elif type(f) is fl.EngineOut:
+                k, value = FAIL_CONSTANT, f.thrust_input
+            elif type(f) is fl.LossOfEffectiveness:
+                k, value = FAIL_SCALE, f.effectiveness
+            else:
+                self._ops[active] = None
+                return None
+            idx.append(self.input_names.index(f.input_name))
+            kind.append(k)
+            val.append(float(value))
+        ops = (np.array(idx, dtype=np.int64), np.array(kind, dtype=np.int64), np.array(val, dtype=float))
+        self._ops[active] = ops
+        return ops
+
+    def solve_segment(self, t0, t1, y0, t_eval, *, active, rtol, atol, max_step_s, divergence_limit):
+        """``(Y, nfev)`` for one segment, or None when it must be flown by the reference path."""
+        ops = self.failure_ops(active)
+        if ops is None:
+            return None
+        status, nfev, Y = rk45_segment(float(t0), float(t1), np.ascontiguousarray(y0, dtype=float),
+                                       np.ascontiguousarray(t_eval, dtype=float), float(rtol), float(atol),
+                                       float(max_step_s), float(divergence_limit), self.P, self.L, self.C, ops,
+                                       self.n_model, self.m_model, self.n_input)
+        return (Y, int(nfev)) if status == STATUS_OK else None
+
+    def signals(self, Y, active):
+        """Model states, commands and plant inputs ``(X, V, U)``, one row per column of Y (the
+        recorded samples of one segment), or None when the failures have no compiled form."""
+        ops = self.failure_ops(active)
+        if ops is None:
+            return None
+        N = Y.shape[1]
+        X, V, U = np.empty((N, self.n_model)), np.empty((N, self.m_model)), np.empty((N, self.n_input))
+        signals_many(np.ascontiguousarray(Y, dtype=float), self.L, self.C, ops, X, V, U)
+        return X, V, U
+
+
+def _c(a, dtype=float) -> np.ndarray:
+    """A writable C-contiguous copy: numba compiles one specialization per array layout and flags."""
+    return np.array(a, dtype=dtype, order="C", copy=True)
+
+
+def compile_closed_loop(plant, controller, coordinates, *, input_limiter=None, input_names=None):
+    """A :class:`CompiledLoop` for these components, or None (see the module docstring for what is covered)."""
+    if not AVAILABLE or input_limiter is not None:
+        return None
+    from controllers.adaptive import AdaptiveCompensator
+    from controllers.base import ConstantReference
+    from controllers.lq import LQTracker
+
+    from .actuators import ActuatedPlant, Actuators
+    from .closed_loop import IdentityCoordinates
+    from .coordinates import _INPUT_IDX, _STATE_IDX, PaperCoordinates
+    from .experiment import _ActuatedCoordinates
+    from .linear_plant import LinearPlant
+    from .plant import Plant
+
+    empty1, empty2 = np.zeros(0), np.zeros((0, 0))
+    # ---- plant and coordinates
+    # Exact types only: a subclass may override a method the compiled form would silently skip.
+    if type(plant) is ActuatedPlant and type(plant.plant) is Plant and type(plant.actuators) is Actuators:
+        inner = getattr(coordinates, "coordinates", None)
+        if not (type(inner) is PaperCoordinates and type(coordinates) is _ActuatedCoordinates
+                and coordinates.n_plant_states == 12):
+            return None
+        act, pc, core = plant.actuators, inner, plant.plant
+    elif type(plant) is Plant and type(coordinates) is PaperCoordinates:
+        act, pc, core = None, coordinates, plant
+    elif type(plant) is LinearPlant and type(coordinates) is IdentityCoordinates:
+        act, pc, core = None, None, None
+    else:
+        return None
+    if core is not None:
+        try:
+            P = tuple(_c(a, a.dtype) for a in plant_parameters(core))
+        except ValueError:
+            return None
+        n_in = 6
+        lo = _c(act.minimum) if act is not None else np.full(n_in, -np.inf)
+        hi = _c(act.maximum) if act is not None else np.full(n_in, np.inf)
+        dyn = _c(act.dynamic, np.int64) if act is not None else np.zeros(0, np.int64)
+        tau = _c(act._tau_dynamic) if act is not None else empty1
+        rate = _c(act._rate_dynamic) if act is not None else empty1
+        n_p = 12 + dyn.size
+        L = (np.array([PLANT_6DOF, 0, n_p], np.int64), _c(_STATE_IDX, np.int64), _c(pc._x_trim_paper),
+             _c(pc.state_scale), _c(pc.u_trim),
+             _c(pc.input_scale), _c(_INPUT_IDX, np.int64), lo, hi, dyn, tau, rate,
+             empty2, empty2)
+        n_model = _STATE_IDX.size
+    else:
+        P = (np.zeros(13), empty1, np.zeros((0, 0), np.int64), empty2, np.zeros(0, np.int64), empty1, empty2)
+        A, B = _c(plant.A, float), _c(plant.B, float)
+        n_p, n_in = A.shape[0], B.shape[1]
+        L = (np.array([PLANT_LINEAR, 0, n_p], np.int64), np.zeros(0, np.int64), empty1, empty1, empty1, empty1,
+             np.zeros(0, np.int64), empty1, empty1, np.zeros(0, np.int64), empty1, empty1, A, B)
+        n_model = n_p
+    # ---- controller
+    ref = getattr(controller, "reference", None)
+    if type(ref) is not ConstantReference:
+        return None
+    r = _c(ref.value)
+    if type(controller) is AdaptiveCompensator:
+        if (controller.modification != "none" and controller.sigma_leak > 0) or controller._Gamma_diag is None:
+            return None
+        kind = CONTROLLER_ADAPTIVE
+        d = controller.design
+        C = (empty2, empty1, _c(d.A_cl, float), _c(controller._Bkr),
+             _c(d.P, float), _c(controller._Bt), _c(controller._Gamma_diag),
+             _c(controller._gamma_r, float), _c(controller.lam), r)
+        m_model = controller.B.shape[1]
+    elif type(controller) is LQTracker:
+        kind = CONTROLLER_LQ
+        d = controller.design
+        C = (_c(d.K, float), _c(controller._kr), _c(d.A_cl, float),
+             _c(controller._Bkr), empty2, empty2, empty2, empty2, empty1, r)
+        m_model = controller.B.shape[1]
+    else:
+        return None
+    if controller.B.shape[0] != n_model:
+        return None
+    L[0][1] = kind
+    names = tuple(input_names) if input_names is not None else tuple(getattr(plant, "input_names", ()))
+    if len(names) != n_in:
+        return None
+    return CompiledLoop(P, L, C, n_model, m_model, n_in, names)
