@@ -23,7 +23,9 @@ failures (rate limits belong in the plant, as actuator states).
 
 Recorded series (all in the design model's units unless prefixed ``plant_``): each model state
 ``<x>``, desired state ``<x>_d``, error ``<x>_e`` = x - x_d, ``error_norm`` (2-norm of e), each input
-as commanded ``<u>_cmd`` and as applied ``<u>``, every other controller state under its own name, and,
+as commanded ``<u>_cmd`` and as applied ``<u>`` (after failures and limits; for a plant with a
+``positions(x, u)`` method, such as :class:`~flightsim.actuators.ActuatedPlant`, the actual actuator
+positions), every other controller state under its own name, and,
 when the coordinates are not the identity, the plant state and input as ``plant_<name>``.
 """
 
@@ -219,7 +221,7 @@ def simulate_closed_loop(plant, controller, *, t_final_s: float, model=None, coo
             progress(t1, t_final_s)
     t_all = np.concatenate(samples_t)
     Y = np.concatenate(samples_y, axis=1)
-    result = _record(t_all, Y, samples_active, n_p, effective_input, controller, coords, identity,
+    result = _record(t_all, Y, samples_active, n_p, effective_input, controller, coords, identity, plant,
                      (xn, xu, vn, vu), (pn, pu, un, uu))
     series, units = result
     final_pattern = failure_pattern(active, un, t_final_s)
@@ -247,10 +249,12 @@ def _raise_diverged(sol, t0, y, n_p, coords, names, divergence_limit):
                                   f"exceeds the divergence limit {divergence_limit:g}")
 
 
-def _record(t_all, Y, actives, n_p, effective_input, controller, coords, identity, model_labels, plant_labels):
+def _record(t_all, Y, actives, n_p, effective_input, controller, coords, identity, plant, model_labels,
+            plant_labels):
     xn, xu, vn, vu = model_labels
     pn, pu, un, uu = plant_labels
     N = t_all.size
+    positions = getattr(plant, "positions", None)
     X = np.empty((N, len(xn)))
     XD = np.full((N, len(xn)), np.nan)
     V = np.empty((N, len(vn)))
@@ -258,6 +262,8 @@ def _record(t_all, Y, actives, n_p, effective_input, controller, coords, identit
     UP = np.empty((N, len(un)))
     for k in range(N):
         x, v, u = effective_input(t_all[k], Y[:, k], actives[k])
+        if positions is not None:  # a plant behind servos: record where the actuators actually are
+            u = positions(Y[:n_p, k], u)
         X[k], V[k], UP[k] = x, v, u
         UA[k] = coords.input_to_paper(u)
         xd = desired_state_or_none(controller, t_all[k], Y[n_p:, k])

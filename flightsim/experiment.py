@@ -158,9 +158,9 @@ def run_scenario(scenario, *, plant_kind: str = "paper-linear", controller_type:
     setup : PlantSetup, optional
         A setup built earlier by :func:`plant_setup` for this scenario (saves the trim in sweeps).
 
-    Nonlinear runs record, besides the runner's series, ``pos_<input>``: the actual surface and
-    throttle positions in plant units (rad, throttle fraction), and the plant outputs ``alpha``,
-    ``beta``, ``airspeed``, ``thrust_left``, ``thrust_right``.
+    Nonlinear runs record, besides the runner's series (``plant_<input>`` is the actual surface or
+    throttle position in plant units, rad or throttle fraction), the plant outputs ``alpha``, ``beta``,
+    ``airspeed``, ``thrust_left``, ``thrust_right``, ``qbar``.
     """
     sc = load_scenario(scenario) if isinstance(scenario, (str, Path)) else scenario
     if r_d is not None:
@@ -189,15 +189,10 @@ def run_scenario(scenario, *, plant_kind: str = "paper-linear", controller_type:
 
 def _with_plant_outputs(result, setup: PlantSetup):
     """Add the actual actuator positions and a few plant outputs of a nonlinear run to its result."""
-    n = len(setup.x0_plant)
-    y = np.column_stack([result[f"plant_{name}"] for name in setup.plant.state_names])
-    u = np.column_stack([result[f"plant_{name}"] for name in INPUT_NAMES])
-    assert y.shape[1] == n
-    pos = np.array([setup.plant.positions(yk, uk) for yk, uk in zip(y, u)])
+    y = np.column_stack([result[f"plant_{name}"] for name in STATE_NAMES])
+    u = np.column_stack([result[f"plant_{name}"] for name in INPUT_NAMES])  # actual positions (runner)
     series, units = dict(result.series), dict(result.units)
-    for i, (name, unit) in enumerate(zip(INPUT_NAMES, INPUT_UNITS)):
-        series[f"pos_{name}"], units[f"pos_{name}"] = pos[:, i], unit
-    outs = [setup.plant.outputs(t, yk, uk) for t, yk, uk in zip(result.t_s, y, u)]
+    outs = [setup.plant.plant.outputs(t, yk, uk) for t, yk, uk in zip(result.t_s, y, u)]
     for name, unit in (("alpha", "rad"), ("beta", "rad"), ("airspeed", "ft/s"), ("thrust_left", "lbf"),
                        ("thrust_right", "lbf"), ("qbar", "lbf/ft^2")):
         series[name], units[name] = np.array([o[name] for o in outs]), unit
@@ -246,7 +241,7 @@ def summarize(result) -> dict:
         summary["max_deflection"] = {}
         summary["limit_hit"] = {}
         for name, unit in zip(INPUT_NAMES, INPUT_UNITS):
-            pos = np.asarray(result[f"pos_{name}"])
+            pos = np.asarray(result[f"plant_{name}"])
             scale = 1.0 if unit == "1" else 180.0 / math.pi
             summary["max_deflection"][name + ("_deg" if unit == "rad" else "")] = float(np.max(np.abs(pos)) * scale)
             lo, hi = limits[name]
