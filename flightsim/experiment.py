@@ -68,6 +68,8 @@ class PlantSetup:
         The trim of the nonlinear aircraft (``nonlinear`` and ``linear``).
     actuators : Actuators or None
         The actuator model of an actuated plant.
+    model_coordinates : PaperCoordinates or None
+        The map between the nonlinear plant and the paper's coordinates about the trim.
     """
 
     plant: object
@@ -78,6 +80,7 @@ class PlantSetup:
     kind: str = "paper-linear"
     trim_point: object = None
     actuators: Actuators | None = None
+    model_coordinates: object = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -128,12 +131,13 @@ def plant_setup(scenario: Scenario, plant_kind: str, *, hold_atmosphere: bool = 
                          airspeed_ft_s=scenario.airspeed_ft_s)
     if plant_kind == "linear":
         return PlantSetup(plant=design, model=design, coordinates=IdentityCoordinates(),
-                          x0_plant=np.zeros(design.n_states), kind=plant_kind, trim_point=tp)
+                          x0_plant=np.zeros(design.n_states), kind=plant_kind, trim_point=tp,
+                          model_coordinates=model.coordinates)
     actuators = Actuators.from_aircraft(plant.aircraft, dynamics=actuator_dynamics)
     actuated = ActuatedPlant(plant, actuators)
     return PlantSetup(plant=actuated, model=design, coordinates=_ActuatedCoordinates(model.coordinates),
                       x0_plant=actuated.initial_state(tp.x, tp.u), kind=plant_kind, trim_point=tp,
-                      actuators=actuators)
+                      actuators=actuators, model_coordinates=model.coordinates)
 
 
 def run_scenario(scenario, *, plant_kind: str = "paper-linear", controller_type: str | None = None,
@@ -167,6 +171,8 @@ def run_scenario(scenario, *, plant_kind: str = "paper-linear", controller_type:
         sc = dataclasses.replace(sc, r_d=tuple(float(v) for v in np.atleast_1d(r_d)))
     setup = plant_setup(sc, plant_kind, hold_atmosphere=hold_atmosphere,
                         actuator_dynamics=actuator_dynamics) if setup is None else setup
+    if setup.kind == "linear":
+        sc = _engine_out_as_perturbation(sc, setup)
     controller = build_controller(sc, setup.model, controller_type=controller_type)
     plant_inputs = getattr(setup.plant, "input_names", setup.model.input_names)
     failures = build_failures(sc, coordinates=setup.coordinates, plant_input_names=plant_inputs,
@@ -185,6 +191,22 @@ def run_scenario(scenario, *, plant_kind: str = "paper-linear", controller_type:
     if isinstance(setup.plant, ActuatedPlant):
         result = _with_plant_outputs(result, setup)
     return result
+
+
+def _engine_out_as_perturbation(sc: Scenario, setup: PlantSetup) -> Scenario:
+    """On the linearization, an engine's thrust to zero is its throttle perturbation to -(trim thrust / mass)."""
+    coords = setup.model_coordinates
+    changed = []
+    for f in sc.failures:
+        if f.kind == "engine_out":
+            if f.mode != "zero" or f.value not in (None, 0.0):
+                raise ValueError(f"failure {f.kind} {f.input} (mode {f.mode!r}, value {f.value!r}): the linear plant "
+                                 "models only an engine out to zero thrust")
+            i = INPUT_NAMES.index(f.input)
+            trim_thrust_per_mass = float(coords.u_trim[i] * coords.input_scale[i])  # ft/s^2
+            f = dataclasses.replace(f, kind="stuck", value=-trim_thrust_per_mass, value_units="model")
+        changed.append(f)
+    return dataclasses.replace(sc, failures=tuple(changed))
 
 
 def _with_plant_outputs(result, setup: PlantSetup):
