@@ -32,7 +32,6 @@ from controllers.recoverability import analyze_pattern
 
 from .actuators import ActuatedPlant, Actuators
 from .closed_loop import IdentityCoordinates, simulate_closed_loop
-from .coordinates import PAPER_INPUT_UNITS
 from .linear_plant import LinearPlant, load_linear_plant
 from .linearize import linearize
 from .plant import make_plant
@@ -300,5 +299,59 @@ def channel_departure(nonlinear, linear, *, t_from_s: float = 0.0) -> dict[str, 
     return out
 
 
+@dataclass(frozen=True)
+class SweepRow:
+    """One reference size of :func:`reference_sweep` (errors in design-model units, ft/s and crad)."""
+
+    r_d: float
+    hold_atmosphere: bool
+    longitudinal_departure: float
+    """Largest |nonlinear - linear| over the longitudinal states, relative to their largest |x_d|."""
+    lateral_departure: float
+    """The same for the lateral-directional states."""
+    final_error_nonlinear: float
+    final_error_linear: float
+    limits_hit: tuple[str, ...]
+    climb_ft: float
+    """Altitude gained by the nonlinear run [ft]."""
+
+
+def reference_sweep(scenario, r_d_values, *, hold_atmosphere_options=(False, True), controller_type=None,
+                    duration_s=None, progress=None) -> list[SweepRow]:
+    """Fly the nonlinear plant and its linear prediction for each reference size: where do they part?
+
+    Parameters
+    ----------
+    scenario : str, Path or Scenario
+    r_d_values : sequence of float
+        Reference sizes (the paper's is 1).
+    hold_atmosphere_options : sequence of bool
+        Fly each size with the real atmosphere (False) and/or the atmosphere held at trim (True).
+    progress : callable ``(done, total) -> None``, optional
+    """
+    sc = load_scenario(scenario) if isinstance(scenario, (str, Path)) else scenario
+    setups = {hold: plant_setup(sc, "nonlinear", hold_atmosphere=hold) for hold in hold_atmosphere_options}
+    linear_setup = plant_setup(sc, "linear")
+    rows, total = [], len(r_d_values) * len(setups)
+    for r in r_d_values:
+        lin = run_scenario(sc, plant_kind="linear", r_d=[r], setup=linear_setup, controller_type=controller_type,
+                           duration_s=duration_s)
+        for hold, setup in setups.items():
+            nl = run_scenario(sc, plant_kind="nonlinear", r_d=[r], setup=setup, controller_type=controller_type,
+                              duration_s=duration_s, hold_atmosphere=hold)
+            d = channel_departure(nl, lin)
+            s = summarize(nl)
+            rows.append(SweepRow(r_d=float(r), hold_atmosphere=hold,
+                                 longitudinal_departure=d["longitudinal"]["relative_to_desired"],
+                                 lateral_departure=d["lateral"]["relative_to_desired"],
+                                 final_error_nonlinear=s["final_error_norm"],
+                                 final_error_linear=summarize(lin)["final_error_norm"],
+                                 limits_hit=tuple(k for k, v in s["limit_hit"].items() if v),
+                                 climb_ft=float(nl["plant_h"][-1] - nl["plant_h"][0])))
+            if progress is not None:
+                progress(len(rows), total)
+    return rows
+
+
 __all__ = ["PLANT_KINDS", "PlantSetup", "plant_setup", "run_scenario", "summarize", "channel_departure",
-           "PAPER_INPUT_UNITS"]
+           "SweepRow", "reference_sweep"]
