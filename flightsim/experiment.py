@@ -355,3 +355,33 @@ def reference_sweep(scenario, r_d_values, *, hold_atmosphere_options=(False, Tru
 
 __all__ = ["PLANT_KINDS", "PlantSetup", "plant_setup", "run_scenario", "summarize", "channel_departure",
            "SweepRow", "reference_sweep"]
+
+
+def run_scenario_jsbsim(scenario, *, controller_type: str | None = None, duration_s: float | None = None,
+                        r_d=None, dt_s: float = 1.0 / 120.0, earth: str = "flat"):
+    """Fly a scenario's controller, designed on *our* linearization, with JSBSim flying the aircraft's twin.
+
+    The design, coordinates and failures are those of the ``nonlinear`` kind (our trim, our (A, B));
+    JSBSim (:class:`flightsim.jsbsim_plant.JSBSimPlant`, ``earth`` as documented there) starts at our
+    trim and replaces our plant, sampled at ``dt_s`` by :func:`flightsim.sampled_loop.simulate_sampled`.
+    The twin has position limits but no servo lags: compare with ``run_scenario(...,
+    actuator_dynamics=False)``.
+    """
+    from .jsbsim_plant import JSBSimPlant
+    from .sampled_loop import simulate_sampled
+
+    sc = load_scenario(scenario) if isinstance(scenario, (str, Path)) else scenario
+    if r_d is not None:
+        sc = dataclasses.replace(sc, r_d=tuple(float(v) for v in np.atleast_1d(r_d)))
+    setup = plant_setup(sc, "nonlinear", actuator_dynamics=False)
+    controller = build_controller(sc, setup.model, controller_type=controller_type)
+    failures = build_failures(sc, coordinates=setup.coordinates, plant_input_names=INPUT_NAMES,
+                              model_input_names=setup.model.input_names)
+    jsb = JSBSimPlant(sc.aircraft, dt_s=dt_s, earth=earth, gravity_altitude_ft=sc.altitude_ft)
+    tp = setup.trim_point
+    return simulate_sampled(jsb, controller, x0_plant=tp.x, u0_plant=tp.u,
+                            t_final_s=sc.duration_s if duration_s is None else float(duration_s),
+                            model=setup.model, coordinates=setup.model_coordinates, failures=failures,
+                            limit=setup.actuators.limit, sample_every=max(1, int(round(sc.sample_dt_s / dt_s))),
+                            meta={"scenario": sc.name, "plant_kind": f"jsbsim-{earth}",
+                                  "controller_type": controller_type or sc.controller.type, "r_d": list(sc.r_d)})

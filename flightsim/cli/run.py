@@ -10,7 +10,7 @@ import json
 import sys
 from pathlib import Path
 
-from ..experiment import PLANT_KINDS, channel_departure, run_scenario, summarize
+from ..experiment import PLANT_KINDS, channel_departure, run_scenario, run_scenario_jsbsim, summarize
 from ..scenario import load_scenario
 
 
@@ -18,9 +18,10 @@ def register(sub) -> None:
     p = sub.add_parser("run", help="fly a scenario; write CSV histories, JSON summary and PNG plots")
     p.add_argument("scenario", nargs="?", default="paper-case-1",
                    help="bundled scenario name (see 'flightsim scenarios') or TOML file (default: %(default)s)")
-    p.add_argument("--plant", choices=PLANT_KINDS, default="nonlinear",
-                   help="plant to fly: the nonlinear 6-DOF aircraft, its linearization at the same trim, or the "
-                        "paper's linear model (default: %(default)s)")
+    p.add_argument("--plant", choices=PLANT_KINDS + ("jsbsim",), default="nonlinear",
+                   help="plant to fly: the nonlinear 6-DOF aircraft, its linearization at the same trim, the "
+                        "paper's linear model, or JSBSim flying the aircraft's twin at 120 Hz with the design "
+                        "made on our linearization (default: %(default)s)")
     p.add_argument("--controller", choices=("adaptive", "lq"), default=None,
                    help="override the scenario's controller ('lq' is the fixed comparison)")
     p.add_argument("--duration", type=float, default=None, metavar="S", help="override the duration [s]")
@@ -47,8 +48,11 @@ def run(args) -> int:
     progress = _progress_bar(f"{scenario.name} ({args.plant})") if show else None
     r_d = None if args.r_d is None else [args.r_d]
     options = dict(controller_type=args.controller, duration_s=args.duration, r_d=r_d)
-    result = run_scenario(scenario, plant_kind=args.plant, hold_atmosphere=args.hold_atmosphere,
-                          actuator_dynamics=not args.no_actuator_dynamics, progress=progress, **options)
+    if args.plant == "jsbsim":
+        result = run_scenario_jsbsim(scenario, **options)
+    else:
+        result = run_scenario(scenario, plant_kind=args.plant, hold_atmosphere=args.hold_atmosphere,
+                              actuator_dynamics=not args.no_actuator_dynamics, progress=progress, **options)
     if show:
         print(file=sys.stderr)
     summary = summarize(result)
