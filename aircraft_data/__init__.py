@@ -20,6 +20,15 @@ def path(filename: str) -> Path:
     return Path(str(resources.files(__name__).joinpath(filename)))
 
 
+def resolve(name_or_path) -> Path | None:
+    """A TOML file path as given, or the bundled file of that name; None if neither exists."""
+    p = Path(name_or_path)
+    if p.suffix == ".toml" and p.exists():
+        return p
+    bundled = path(f"{name_or_path}.toml")
+    return bundled if bundled.exists() else None
+
+
 def _bundled(linear: bool) -> list[str]:
     root = resources.files(__name__)
     return sorted(p.name[: -len(".toml")] for p in root.iterdir()

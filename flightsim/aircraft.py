@@ -161,12 +161,11 @@ class Aircraft:
 
 def resolve_aircraft_path(name_or_path: str | Path) -> Path:
     """A bundled aircraft name (``transport_747_fc9``) or a path to a TOML file, as a path."""
-    p = Path(name_or_path)
-    if p.suffix == ".toml" or p.exists():
-        return p
-    bundled = aircraft_data.path(f"{name_or_path}.toml")
-    if bundled.exists():
-        return bundled
+    found = aircraft_data.resolve(name_or_path)
+    if found is not None:
+        return found
+    if Path(name_or_path).suffix == ".toml":
+        raise AircraftDataError(f"{name_or_path}: file not found")
     raise AircraftDataError(
         f"no aircraft named {str(name_or_path)!r}: not a file, and not one of the bundled aircraft "
         f"{aircraft_data.bundled_aircraft()}"

@@ -122,12 +122,9 @@ def _index(name: str, names: tuple[str, ...], what: str) -> int:
 
 def resolve_linear_plant_path(name_or_path: str | Path) -> Path:
     """A bundled linear plant name (``paper_linear_plant``) or a path to a TOML file, as a path."""
-    p = Path(name_or_path)
-    if p.suffix == ".toml" and p.exists():
-        return p
-    bundled = aircraft_data.path(f"{name_or_path}.toml")
-    if bundled.exists():
-        return bundled
+    found = aircraft_data.resolve(name_or_path)
+    if found is not None:
+        return found
     raise LinearPlantDataError(f"no linear plant named {str(name_or_path)!r}: not a TOML file, and not bundled "
                                f"in aircraft_data/")
 

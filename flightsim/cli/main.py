@@ -2,8 +2,8 @@
 
 Each subcommand is a module in this package exposing ``register(subparsers)``, which adds its parser
 and sets ``func`` to a function ``(args) -> int`` (the exit code). Errors that a user can fix
-(bad data files, impossible conditions) are subclasses of :class:`UserError` or ``ValueError`` and
-are printed as one line; no traceback reaches the user.
+(bad data files, impossible conditions, a diverging run) are ``ValueError``, ``OSError`` or
+:class:`~flightsim.simulate.SimulationError` and are printed as one line; no traceback reaches the user.
 """
 
 from __future__ import annotations
@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from ..simulate import SimulationError
 from . import demo, info, jsbsim_check, linearize, run, scenarios, trim
 
 SUBCOMMANDS = [info, trim, linearize, scenarios, run, demo, jsbsim_check]
@@ -35,7 +36,7 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     try:
         return int(args.func(args) or 0)
-    except (ValueError, OSError) as exc:
+    except (ValueError, OSError, SimulationError) as exc:
         print(f"flightsim {args.command}: error: {exc}", file=sys.stderr)
         return 2
 
