@@ -32,7 +32,6 @@ from controllers.recoverability import analyze_pattern
 
 from .actuators import ActuatedPlant, Actuators
 from .closed_loop import IdentityCoordinates, simulate_closed_loop
-from .coordinates import PAPER_INPUT_UNITS
 from .linear_plant import LinearPlant, load_linear_plant
 from .linearize import linearize
 from .plant import make_plant
@@ -68,6 +67,8 @@ class PlantSetup:
         The trim of the nonlinear aircraft (``nonlinear`` and ``linear``).
     actuators : Actuators or None
         The actuator model of an actuated plant.
+    model_coordinates : PaperCoordinates or None
+        The map between the nonlinear plant and the paper's coordinates about the trim.
     """
 
     plant: object
@@ -78,6 +79,7 @@ class PlantSetup:
     kind: str = "paper-linear"
     trim_point: object = None
     actuators: Actuators | None = None
+    model_coordinates: object = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -128,12 +130,13 @@ def plant_setup(scenario: Scenario, plant_kind: str, *, hold_atmosphere: bool = 
                          airspeed_ft_s=scenario.airspeed_ft_s)
     if plant_kind == "linear":
         return PlantSetup(plant=design, model=design, coordinates=IdentityCoordinates(),
-                          x0_plant=np.zeros(design.n_states), kind=plant_kind, trim_point=tp)
+                          x0_plant=np.zeros(design.n_states), kind=plant_kind, trim_point=tp,
+                          model_coordinates=model.coordinates)
     actuators = Actuators.from_aircraft(plant.aircraft, dynamics=actuator_dynamics)
     actuated = ActuatedPlant(plant, actuators)
     return PlantSetup(plant=actuated, model=design, coordinates=_ActuatedCoordinates(model.coordinates),
                       x0_plant=actuated.initial_state(tp.x, tp.u), kind=plant_kind, trim_point=tp,
-                      actuators=actuators)
+                      actuators=actuators, model_coordinates=model.coordinates)
 
 
 def run_scenario(scenario, *, plant_kind: str = "paper-linear", controller_type: str | None = None,
@@ -158,15 +161,17 @@ def run_scenario(scenario, *, plant_kind: str = "paper-linear", controller_type:
     setup : PlantSetup, optional
         A setup built earlier by :func:`plant_setup` for this scenario (saves the trim in sweeps).
 
-    Nonlinear runs record, besides the runner's series, ``pos_<input>``: the actual surface and
-    throttle positions in plant units (rad, throttle fraction), and the plant outputs ``alpha``,
-    ``beta``, ``airspeed``, ``thrust_left``, ``thrust_right``.
+    Nonlinear runs record, besides the runner's series (``plant_<input>`` is the actual surface or
+    throttle position in plant units, rad or throttle fraction), the plant outputs ``alpha``, ``beta``,
+    ``airspeed``, ``thrust_left``, ``thrust_right``, ``qbar``.
     """
     sc = load_scenario(scenario) if isinstance(scenario, (str, Path)) else scenario
     if r_d is not None:
         sc = dataclasses.replace(sc, r_d=tuple(float(v) for v in np.atleast_1d(r_d)))
     setup = plant_setup(sc, plant_kind, hold_atmosphere=hold_atmosphere,
                         actuator_dynamics=actuator_dynamics) if setup is None else setup
+    if setup.kind == "linear":
+        sc = _engine_out_as_perturbation(sc, setup)
     controller = build_controller(sc, setup.model, controller_type=controller_type)
     plant_inputs = getattr(setup.plant, "input_names", setup.model.input_names)
     failures = build_failures(sc, coordinates=setup.coordinates, plant_input_names=plant_inputs,
@@ -187,17 +192,28 @@ def run_scenario(scenario, *, plant_kind: str = "paper-linear", controller_type:
     return result
 
 
+def _engine_out_as_perturbation(sc: Scenario, setup: PlantSetup) -> Scenario:
+    """On the linearization, an engine's thrust to zero is its throttle perturbation to -(trim thrust / mass)."""
+    coords = setup.model_coordinates
+    changed = []
+    for f in sc.failures:
+        if f.kind == "engine_out":
+            if f.mode != "zero" or f.value not in (None, 0.0):
+                raise ValueError(f"failure {f.kind} {f.input} (mode {f.mode!r}, value {f.value!r}): the linear plant "
+                                 "models only an engine out to zero thrust")
+            i = INPUT_NAMES.index(f.input)
+            trim_thrust_per_mass = float(coords.u_trim[i] * coords.input_scale[i])  # ft/s^2
+            f = dataclasses.replace(f, kind="stuck", value=-trim_thrust_per_mass, value_units="model")
+        changed.append(f)
+    return dataclasses.replace(sc, failures=tuple(changed))
+
+
 def _with_plant_outputs(result, setup: PlantSetup):
     """Add the actual actuator positions and a few plant outputs of a nonlinear run to its result."""
-    n = len(setup.x0_plant)
-    y = np.column_stack([result[f"plant_{name}"] for name in setup.plant.state_names])
-    u = np.column_stack([result[f"plant_{name}"] for name in INPUT_NAMES])
-    assert y.shape[1] == n
-    pos = np.array([setup.plant.positions(yk, uk) for yk, uk in zip(y, u)])
+    y = np.column_stack([result[f"plant_{name}"] for name in STATE_NAMES])
+    u = np.column_stack([result[f"plant_{name}"] for name in INPUT_NAMES])  # actual positions (runner)
     series, units = dict(result.series), dict(result.units)
-    for i, (name, unit) in enumerate(zip(INPUT_NAMES, INPUT_UNITS)):
-        series[f"pos_{name}"], units[f"pos_{name}"] = pos[:, i], unit
-    outs = [setup.plant.outputs(t, yk, uk) for t, yk, uk in zip(result.t_s, y, u)]
+    outs = [setup.plant.plant.outputs(t, yk, uk) for t, yk, uk in zip(result.t_s, y, u)]
     for name, unit in (("alpha", "rad"), ("beta", "rad"), ("airspeed", "ft/s"), ("thrust_left", "lbf"),
                        ("thrust_right", "lbf"), ("qbar", "lbf/ft^2")):
         series[name], units[name] = np.array([o[name] for o in outs]), unit
@@ -246,7 +262,7 @@ def summarize(result) -> dict:
         summary["max_deflection"] = {}
         summary["limit_hit"] = {}
         for name, unit in zip(INPUT_NAMES, INPUT_UNITS):
-            pos = np.asarray(result[f"pos_{name}"])
+            pos = np.asarray(result[f"plant_{name}"])
             scale = 1.0 if unit == "1" else 180.0 / math.pi
             summary["max_deflection"][name + ("_deg" if unit == "rad" else "")] = float(np.max(np.abs(pos)) * scale)
             lo, hi = limits[name]
@@ -283,5 +299,89 @@ def channel_departure(nonlinear, linear, *, t_from_s: float = 0.0) -> dict[str, 
     return out
 
 
+@dataclass(frozen=True)
+class SweepRow:
+    """One reference size of :func:`reference_sweep` (errors in design-model units, ft/s and crad)."""
+
+    r_d: float
+    hold_atmosphere: bool
+    longitudinal_departure: float
+    """Largest |nonlinear - linear| over the longitudinal states, relative to their largest |x_d|."""
+    lateral_departure: float
+    """The same for the lateral-directional states."""
+    final_error_nonlinear: float
+    final_error_linear: float
+    limits_hit: tuple[str, ...]
+    climb_ft: float
+    """Altitude gained by the nonlinear run [ft]."""
+
+
+def reference_sweep(scenario, r_d_values, *, hold_atmosphere_options=(False, True), controller_type=None,
+                    duration_s=None, progress=None) -> list[SweepRow]:
+    """Fly the nonlinear plant and its linear prediction for each reference size: where do they part?
+
+    Parameters
+    ----------
+    scenario : str, Path or Scenario
+    r_d_values : sequence of float
+        Reference sizes (the paper's is 1).
+    hold_atmosphere_options : sequence of bool
+        Fly each size with the real atmosphere (False) and/or the atmosphere held at trim (True).
+    progress : callable ``(done, total) -> None``, optional
+    """
+    sc = load_scenario(scenario) if isinstance(scenario, (str, Path)) else scenario
+    setups = {hold: plant_setup(sc, "nonlinear", hold_atmosphere=hold) for hold in hold_atmosphere_options}
+    linear_setup = plant_setup(sc, "linear")
+    rows, total = [], len(r_d_values) * len(setups)
+    for r in r_d_values:
+        lin = run_scenario(sc, plant_kind="linear", r_d=[r], setup=linear_setup, controller_type=controller_type,
+                           duration_s=duration_s)
+        for hold, setup in setups.items():
+            nl = run_scenario(sc, plant_kind="nonlinear", r_d=[r], setup=setup, controller_type=controller_type,
+                              duration_s=duration_s, hold_atmosphere=hold)
+            d = channel_departure(nl, lin)
+            s = summarize(nl)
+            rows.append(SweepRow(r_d=float(r), hold_atmosphere=hold,
+                                 longitudinal_departure=d["longitudinal"]["relative_to_desired"],
+                                 lateral_departure=d["lateral"]["relative_to_desired"],
+                                 final_error_nonlinear=s["final_error_norm"],
+                                 final_error_linear=summarize(lin)["final_error_norm"],
+                                 limits_hit=tuple(k for k, v in s["limit_hit"].items() if v),
+                                 climb_ft=float(nl["plant_h"][-1] - nl["plant_h"][0])))
+            if progress is not None:
+                progress(len(rows), total)
+    return rows
+
+
 __all__ = ["PLANT_KINDS", "PlantSetup", "plant_setup", "run_scenario", "summarize", "channel_departure",
-           "PAPER_INPUT_UNITS"]
+           "SweepRow", "reference_sweep"]
+
+
+def run_scenario_jsbsim(scenario, *, controller_type: str | None = None, duration_s: float | None = None,
+                        r_d=None, dt_s: float = 1.0 / 120.0, earth: str = "flat"):
+    """Fly a scenario's controller, designed on *our* linearization, with JSBSim flying the aircraft's twin.
+
+    The design, coordinates and failures are those of the ``nonlinear`` kind (our trim, our (A, B));
+    JSBSim (:class:`flightsim.jsbsim_plant.JSBSimPlant`, ``earth`` as documented there) starts at our
+    trim and replaces our plant, sampled at ``dt_s`` by :func:`flightsim.sampled_loop.simulate_sampled`.
+    The twin has position limits but no servo lags: compare with ``run_scenario(...,
+    actuator_dynamics=False)``.
+    """
+    from .jsbsim_plant import JSBSimPlant
+    from .sampled_loop import simulate_sampled
+
+    sc = load_scenario(scenario) if isinstance(scenario, (str, Path)) else scenario
+    if r_d is not None:
+        sc = dataclasses.replace(sc, r_d=tuple(float(v) for v in np.atleast_1d(r_d)))
+    setup = plant_setup(sc, "nonlinear", actuator_dynamics=False)
+    controller = build_controller(sc, setup.model, controller_type=controller_type)
+    failures = build_failures(sc, coordinates=setup.coordinates, plant_input_names=INPUT_NAMES,
+                              model_input_names=setup.model.input_names)
+    jsb = JSBSimPlant(sc.aircraft, dt_s=dt_s, earth=earth, gravity_altitude_ft=sc.altitude_ft)
+    tp = setup.trim_point
+    return simulate_sampled(jsb, controller, x0_plant=tp.x, u0_plant=tp.u,
+                            t_final_s=sc.duration_s if duration_s is None else float(duration_s),
+                            model=setup.model, coordinates=setup.model_coordinates, failures=failures,
+                            limit=setup.actuators.limit, sample_every=max(1, int(round(sc.sample_dt_s / dt_s))),
+                            meta={"scenario": sc.name, "plant_kind": f"jsbsim-{earth}",
+                                  "controller_type": controller_type or sc.controller.type, "r_d": list(sc.r_d)})
