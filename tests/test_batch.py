@@ -72,6 +72,18 @@ def test_one_and_two_local_workers_give_identical_tables(variants, settings, ser
     assert serial.n_failed == 0
 
 
+def test_nonlinear_study_is_independent_of_worker_count():
+    # The nonlinear plant behind its servos (trim, linearization, compiled closed loop in each worker).
+    nl = BatchSettings.from_name("paper-case-1", plant_kind="nonlinear", duration_s=8.0)
+    vs = grid_variants(patterns=["dr", "dar+dal"], failure_times_s=[1.0, 3.0], stuck_values=[0.5])
+    one, two = run_batch(vs, nl, workers=1), run_batch(vs, nl, workers=2)
+    assert one.n_failed == 0
+    assert two.rows(timing=False) == one.rows(timing=False)
+    # and the variant is the scenario: the dr jam at 0.5 crad from 1 s equals a single run of it
+    single = summarize(run_scenario(vs[0].scenario(nl.scenario), plant_kind="nonlinear", duration_s=8.0))
+    assert_allclose(one.records[0].final_error_norm, single["final_error_norm"], rtol=0, atol=0)  # same code path
+
+
 def test_dask_local_cluster_gives_the_same_table(variants, settings, serial):
     distributed = pytest.importorskip("distributed")  # in the test extra; CI installs it
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cl, \

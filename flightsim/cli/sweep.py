@@ -8,7 +8,7 @@ Runs on all local cores by default (``--workers``), or on a Dask distributed sch
 Examples::
 
     flightsim sweep paper-case-1 --patterns dr dar dal+dar --times 5:50:10 --values -5:5:11
-    flightsim sweep paper-case-2 --samples 1000 --seed 1 --times 1:100 --values -10:10 --workers 2
+    flightsim sweep paper-case-2 --plant paper-linear --samples 1000 --seed 1 --times 1:100 --values -10:10 --workers 2
 """
 
 from __future__ import annotations
@@ -66,7 +66,7 @@ class ProgressBar:
 def register(sub) -> None:
     p = sub.add_parser("sweep", help="many runs of a scenario varying failure time, stuck value and failed inputs")
     p.add_argument("scenario", nargs="?", default="paper-case-1", help="bundled scenario or TOML (default %(default)s)")
-    p.add_argument("--plant", choices=PLANT_KINDS, default="paper-linear", help="plant to fly (default %(default)s)")
+    p.add_argument("--plant", choices=PLANT_KINDS, default="nonlinear", help="plant to fly (default %(default)s)")
     p.add_argument("--controller", choices=("adaptive", "lq"), default=None, help="override the scenario's controller")
     p.add_argument("--duration", type=float, default=None, metavar="S", help="override the duration [s]")
     p.add_argument("--patterns", nargs="+", default=["de", "dtl", "dtr", "dal", "dar", "dr"], metavar="P",
