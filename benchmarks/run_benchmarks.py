@@ -17,29 +17,48 @@ Accuracy: the closed-loop run at the scenario's solver settings is compared with
 the same scenario at ``rtol = 1e-12`` (atol 1e-14): relative difference of the final design-model
 state, ||x - x_ref|| / ||x_ref||, and of the final controller state.
 
+Our closed loop is timed three ways: the whole ``run_scenario`` call (trim, linearization,
+controller design, integration, recording, post-processing), the runner alone
+(``simulate_closed_loop``: integration and recording of every series at 10 Hz), and the runner on
+the Python reference path (``compiled=False``: scipy's ``solve_ivp`` with the Python components),
+which shows what the compiled closed loop of :mod:`flightsim.jit_loop` gains. Its one-off costs are
+measured in fresh subprocesses: the first run with numba's on-disk cache warm, and with an empty
+cache (compilation).
+
+BLAS runs single-threaded (``OPENBLAS_NUM_THREADS=1``... unless already set), as in the batch
+workers: threaded BLAS on 9 x 9 matrices costs more than it saves, and JSBSim is single-threaded.
+
 This is a measurement, not a test: it asserts nothing and its numbers depend on the machine.
 """
 
 from __future__ import annotations
 
-import argparse
-import dataclasses
-import json
-import platform
-import statistics
-import sys
-import time
-from pathlib import Path
+import os
 
-import numpy as np
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")  # before numpy is imported
+
+import argparse  # noqa: E402
+import dataclasses  # noqa: E402
+import json  # noqa: E402
+import platform  # noqa: E402
+import statistics  # noqa: E402
+import subprocess  # noqa: E402
+import sys  # noqa: E402
+import tempfile  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a checkout without installing
 
-from flightsim.experiment import run_scenario  # noqa: E402
+from flightsim.closed_loop import simulate_closed_loop  # noqa: E402
+from flightsim.experiment import plant_setup, run_scenario  # noqa: E402
 from flightsim.jsbsim_plant import JSBSimPlant  # noqa: E402
 from flightsim.linearize import linearize  # noqa: E402
 from flightsim.plant import make_plant  # noqa: E402
-from flightsim.scenario import load_scenario  # noqa: E402
+from flightsim.scenario import build_controller, build_failures, load_scenario  # noqa: E402
 from flightsim.trim import trim  # noqa: E402
 
 JSBSIM_RATE_HZ = 120.0
@@ -50,8 +69,6 @@ REFERENCE_SOLVER = {"rtol": 1e-12, "atol": 1e-14}
 
 def machine_info() -> dict:
     """Platform, CPU model (from /proc/cpuinfo where it exists), core count and library versions."""
-    import os
-
     import jsbsim
     import scipy
 
@@ -63,9 +80,15 @@ def machine_info() -> dict:
                 break
     except OSError:
         pass
+    try:
+        import numba
+        numba_version = numba.__version__
+    except ImportError:
+        numba_version = "not installed"
     return {"platform": platform.platform(), "cpu": cpu, "cores": os.cpu_count(),
             "python": platform.python_version(), "numpy": np.__version__, "scipy": scipy.__version__,
-            "jsbsim": getattr(jsbsim, "__version__", "?")}
+            "numba": numba_version, "jsbsim": getattr(jsbsim, "__version__", "?"),
+            "blas_threads": os.environ.get("OPENBLAS_NUM_THREADS")}
 
 
 def timed(fn, repeats: int) -> dict:
@@ -97,33 +120,75 @@ def bench_trim_linearize(repeats: int) -> dict:
             "rhs_us": {k: 1e6 * t_rhs[k] / n_calls for k in ("median_s", "min_s")}}
 
 
+def _runner_inputs(sc, plant_kind, duration_s, solver=None):
+    """What run_scenario hands simulate_closed_loop, built the same way (to time the runner alone)."""
+    setup = plant_setup(sc, plant_kind)
+    controller = build_controller(sc, setup.model)
+    failures = build_failures(sc, coordinates=setup.coordinates, plant_input_names=setup.plant.input_names,
+                              model_input_names=setup.model.input_names)
+    kw = dict(t_final_s=duration_s, model=setup.model, coordinates=setup.coordinates, failures=failures,
+              x0_plant=setup.x0_plant, input_limiter=setup.input_limiter, sample_dt_s=sc.sample_dt_s,
+              **(sc.solver if solver is None else solver))
+    return setup.plant, controller, kw
+
+
 def bench_closed_loop(plant_kind: str, repeats: int, duration_s: float) -> dict:
-    """The 200 s ``paper-case-1`` closed loop; wall time, RHS evaluations and accuracy."""
+    """The 200 s ``paper-case-1`` closed loop: whole run, runner alone (compiled and Python), accuracy."""
     sc = load_scenario("paper-case-1")
-
-    def run(s=sc):
-        return run_scenario(s, plant_kind=plant_kind, duration_s=duration_s)
-
-    first = time.perf_counter()
-    run()  # first call (imports, caches, any JIT) timed on its own
-    first = time.perf_counter() - first
-    t = timed(run, repeats)
-    res = t["value"]
-    ref = run_scenario(dataclasses.replace(sc, solver={**sc.solver, **REFERENCE_SOLVER}), plant_kind=plant_kind,
-                       duration_s=duration_s)
+    t_total = timed(lambda: run_scenario(sc, plant_kind=plant_kind, duration_s=duration_s), repeats)
+    plant, controller, kw = _runner_inputs(sc, plant_kind, duration_s)
+    t_runner = timed(lambda: simulate_closed_loop(plant, controller, **kw), repeats)
+    res = t_runner["value"]
+    t_python = timed(lambda: simulate_closed_loop(plant, controller, compiled=False, **kw), max(1, repeats // 2))
+    py = t_python["value"]
+    plant_r, controller_r, kw_r = _runner_inputs(sc, plant_kind, duration_s, {**sc.solver, **REFERENCE_SOLVER})
+    ref = simulate_closed_loop(plant_r, controller_r, **kw_r)
     names = res.meta["model_state_names"]
-    x = np.array([res.final(n) for n in names])
-    x_ref = np.array([ref.final(n) for n in names])
+
+    def final(r):
+        return np.array([r.final(n) for n in names])
+
     n_p = res.meta["n_plant_states"]
+    x, x_ref, x_py = final(res), final(ref), final(py)
     c, c_ref = res.meta["final_y"][n_p:], ref.meta["final_y"][n_p:]
     nfev = res.meta["solver"]["nfev"]
-    return {"plant_kind": plant_kind, "first_run_s": first, "run": t, "nfev": nfev,
-            "us_per_eval": {k: 1e6 * t[k] / nfev for k in ("median_s", "min_s")},
-            "solver": {k: v for k, v in res.meta["solver"].items() if k != "nfev"},
+    return {"plant_kind": plant_kind, "run_scenario": t_total, "runner": t_runner, "runner_python": t_python,
+            "compiled": res.meta["solver"]["compiled"], "nfev": nfev, "nfev_python": py.meta["solver"]["nfev"],
+            "us_per_eval": {k: 1e6 * t_runner[k] / nfev for k in ("median_s", "min_s")},
+            "us_per_eval_python": {k: 1e6 * t_python[k] / nfev for k in ("median_s", "min_s")},
+            "solver": {k: v for k, v in res.meta["solver"].items() if k in ("method", "rtol", "atol", "max_step_s")},
             "reference_nfev": ref.meta["solver"]["nfev"],
             "rel_diff_model_state": float(np.linalg.norm(x - x_ref) / np.linalg.norm(x_ref)),
             "rel_diff_controller_state": float(np.linalg.norm(c - c_ref) / np.linalg.norm(c_ref)),
+            "rel_diff_compiled_vs_python": float(np.linalg.norm(x - x_py) / np.linalg.norm(x_py)),
             "final_error_norm": float(res["error_norm"][-1]), "reference_final_error_norm": float(ref["error_norm"][-1])}
+
+
+_FIRST_RUN = """
+import time
+t0 = time.perf_counter()
+from flightsim.experiment import run_scenario
+t1 = time.perf_counter()
+r = run_scenario("paper-case-1", plant_kind="{kind}", duration_s={duration})
+t2 = time.perf_counter()
+print(t1 - t0, t2 - t1, r.meta["solver"]["compiled"])
+"""
+
+
+def bench_first_run(plant_kind: str, duration_s: float) -> dict:
+    """Import and first-run times in fresh processes: numba cache warm, and empty (JIT compilation)."""
+    root = str(Path(__file__).resolve().parents[1])
+    code = _FIRST_RUN.format(kind=plant_kind, duration=duration_s)
+    out = {}
+    with tempfile.TemporaryDirectory() as cache:
+        for label, extra in (("cold_cache", {"NUMBA_CACHE_DIR": cache}), ("warm_cache", {})):
+            env = {**os.environ, "PYTHONPATH": root + os.pathsep + os.environ.get("PYTHONPATH", ""), **extra}
+            if label == "warm_cache":  # make sure the normal cache is populated first
+                subprocess.run([sys.executable, "-c", code], env=env, check=True, capture_output=True)
+            p = subprocess.run([sys.executable, "-c", code], env=env, check=True, capture_output=True, text=True)
+            imp, first, compiled = p.stdout.split()
+            out[label] = {"import_s": float(imp), "first_run_s": float(first), "compiled": compiled == "True"}
+    return out
 
 
 def bench_jsbsim(repeats: int, duration_s: float) -> dict:
@@ -179,12 +244,17 @@ def main(argv=None) -> int:
     out = {"machine": machine_info(), "note": why,
            "trim_linearize": bench_trim_linearize(args.repeats),
            "closed_loop": bench_closed_loop(kind, args.repeats, args.duration),
+           "first_run": bench_first_run(kind, args.duration),
            "jsbsim": bench_jsbsim(args.repeats, args.duration)}
     cl, js = out["closed_loop"], out["jsbsim"]
-    out["ratio_to_jsbsim_raw"] = cl["run"]["median_s"] / js["raw_run"]["median_s"]
-    out["ratio_to_jsbsim_step"] = cl["run"]["median_s"] / js["step"]["median_s"]
+    raw = js["raw_run"]["median_s"]
+    out["ratio_runner_to_jsbsim_raw"] = cl["runner"]["median_s"] / raw
+    out["ratio_run_scenario_to_jsbsim_raw"] = cl["run_scenario"]["median_s"] / raw
+    out["ratio_python_runner_to_jsbsim_raw"] = cl["runner_python"]["median_s"] / raw
+    out["ratio_runner_to_jsbsim_step"] = cl["runner"]["median_s"] / js["step"]["median_s"]
     if args.json:
-        for section in (out["trim_linearize"]["trim"], out["trim_linearize"]["linearize"], cl["run"]):
+        for section in (out["trim_linearize"]["trim"], out["trim_linearize"]["linearize"], cl["run_scenario"],
+                        cl["runner"], cl["runner_python"]):
             section.pop("value", None)
         print(json.dumps(out, indent=2))
     else:
@@ -193,34 +263,47 @@ def main(argv=None) -> int:
 
 
 def print_table(out: dict, args) -> None:
-    m, tl, cl, js = out["machine"], out["trim_linearize"], out["closed_loop"], out["jsbsim"]
+    m, tl, cl, js, fr = out["machine"], out["trim_linearize"], out["closed_loop"], out["jsbsim"], out["first_run"]
     ms = 1e3
+
+    def t(d):
+        return f"{d['median_s'] * ms:.1f} ms ({d['min_s'] * ms:.1f})"
+
     print(f"machine: {m['cpu']}, {m['cores']} cores, {m['platform']}")
-    print(f"python {m['python']}, numpy {m['numpy']}, scipy {m['scipy']}, jsbsim {m['jsbsim']}; "
-          f"{args.repeats} repeats, median (min)")
+    print(f"python {m['python']}, numpy {m['numpy']}, scipy {m['scipy']}, numba {m['numba']}, jsbsim {m['jsbsim']}, "
+          f"BLAS threads {m['blas_threads']}; {args.repeats} repeats, median (min)")
     if out["note"]:
         print(f"note: {out['note']}")
+    d = args.duration
     rows = [
         ("trim (40,000 ft, 774 ft/s)", f"{tl['trim']['median_s'] * ms:.2f} ms ({tl['trim']['min_s'] * ms:.2f})",
          f"{tl['trim_evaluations']} RHS evaluations; target < 50 ms"),
         ("linearize (central differences)", f"{tl['linearize']['median_s'] * ms:.2f} ms "
          f"({tl['linearize']['min_s'] * ms:.2f})", "36 RHS evaluations; target < 20 ms"),
-        ("nonlinear plant RHS", f"{tl['rhs_us']['median_s']:.2f} us ({tl['rhs_us']['min_s']:.2f})",
+        ("nonlinear plant RHS (Python)", f"{tl['rhs_us']['median_s']:.2f} us ({tl['rhs_us']['min_s']:.2f})",
          "Plant.derivatives at the trim"),
-        (f"closed loop paper-case-1, {args.duration:g} s, {cl['plant_kind']}",
-         f"{cl['run']['median_s'] * ms:.1f} ms ({cl['run']['min_s'] * ms:.1f})",
-         f"first run {cl['first_run_s'] * ms:.1f} ms; {cl['solver']['method']} rtol {cl['solver']['rtol']:g}"),
-        ("  closed-loop RHS evaluations", f"{cl['nfev']}",
-         f"{cl['us_per_eval']['median_s']:.1f} us per evaluation, all costs included"),
-        ("  accuracy vs rtol 1e-12 reference", f"{cl['rel_diff_model_state']:.2e}",
+        (f"paper-case-1 {d:g} s {cl['plant_kind']}: run_scenario", t(cl["run_scenario"]),
+         "trim + linearize + design + fly + record + post-processing"),
+        ("  runner (simulate_closed_loop)", t(cl["runner"]),
+         f"compiled={cl['compiled']}; integrate + record at 10 Hz; {cl['solver']['method']} rtol {cl['solver']['rtol']:g}"),
+        ("  RHS evaluations per run", f"{cl['nfev']}",
+         f"{cl['us_per_eval']['median_s']:.2f} us per evaluation, integrator and recording included"),
+        ("  runner, Python path (compiled=False)", t(cl["runner_python"]),
+         f"{cl['nfev_python']} evaluations, {cl['us_per_eval_python']['median_s']:.1f} us each"),
+        ("  first run, numba cache warm", f"{fr['warm_cache']['first_run_s'] * ms:.0f} ms",
+         f"fresh process; import {fr['warm_cache']['import_s'] * ms:.0f} ms before it"),
+        ("  first run, empty cache (JIT compile)", f"{fr['cold_cache']['first_run_s'] * ms:.0f} ms",
+         "once per machine and numba version (on-disk cache)"),
+        (f"  accuracy vs rtol {REFERENCE_SOLVER['rtol']:g} reference", f"{cl['rel_diff_model_state']:.2e}",
          f"final model state, relative; controller state {cl['rel_diff_controller_state']:.2e}; target < 1e-6"),
-        (f"JSBSim {args.duration:g} s at {JSBSIM_RATE_HZ:g} Hz, fdm.run()",
-         f"{js['raw_run']['median_s'] * ms:.1f} ms ({js['raw_run']['min_s'] * ms:.1f})",
-         f"{js['frames']} frames, C++ only"),
-        ("  with step(): input write + state readout", f"{js['step']['median_s'] * ms:.1f} ms "
-         f"({js['step']['min_s'] * ms:.1f})", "what a Python closed loop around JSBSim pays"),
-        ("ratio closed loop / JSBSim fdm.run()", f"{out['ratio_to_jsbsim_raw']:.2f}x", "headline; target <= 1.0x"),
-        ("ratio closed loop / JSBSim step()", f"{out['ratio_to_jsbsim_step']:.2f}x", ""),
+        ("  compiled vs Python path", f"{cl['rel_diff_compiled_vs_python']:.2e}", "final model state, relative"),
+        (f"JSBSim {d:g} s at {JSBSIM_RATE_HZ:g} Hz, fdm.run()", t(js["raw_run"]), f"{js['frames']} frames, C++ only"),
+        ("  with step(): input write + state readout", t(js["step"]), "what a Python closed loop around JSBSim pays"),
+        ("ratio runner / JSBSim fdm.run()", f"{out['ratio_runner_to_jsbsim_raw']:.2f}x", "headline; target <= 1.0x"),
+        ("ratio run_scenario / JSBSim fdm.run()", f"{out['ratio_run_scenario_to_jsbsim_raw']:.2f}x",
+         "with trim, design and post-processing"),
+        ("ratio Python runner / JSBSim fdm.run()", f"{out['ratio_python_runner_to_jsbsim_raw']:.2f}x",
+         "without the compiled loop"),
     ]
     w0 = max(len(r[0]) for r in rows)
     w1 = max(len(r[1]) for r in rows)
