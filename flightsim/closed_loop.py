@@ -243,6 +243,9 @@ def simulate_closed_loop(plant, controller, *, t_final_s: float, model=None, coo
         seg = None if fast is None else fast.solve_segment(
             t0, t1, y, t_eval, active=active, rtol=rtol, atol=atol, max_step_s=max_step_s,
             divergence_limit=divergence_limit)
+        if seg is not None and not isinstance(seg, tuple):  # a DivergedStep: report it as solve_ivp would
+            t_bad, y_bad = seg.locate(lambda t, y_: too_large(t, y_, active))
+            _raise_diverged_at(t_bad, y_bad, n_p, coords, xn + cn, divergence_limit)
         if seg is not None:
             seg_t, seg_y = t_eval, seg[0]
             nfev += seg[1]
@@ -286,7 +289,10 @@ def _raise_diverged(sol, t0, y, n_p, coords, names, divergence_limit):
     if sol.status != 1:
         t_bad = float(sol.t[-1]) if sol.t.size else t0
         raise SimulationDivergedError(f"integration failed at t = {t_bad:.6g} s: {sol.message}")
-    t_bad, y_bad = float(sol.t_events[0][0]), sol.y_events[0][0]
+    _raise_diverged_at(float(sol.t_events[0][0]), sol.y_events[0][0], n_p, coords, names, divergence_limit)
+
+
+def _raise_diverged_at(t_bad, y_bad, n_p, coords, names, divergence_limit):
     z = np.concatenate([np.abs(coords.state_to_paper(y_bad[:n_p])), np.abs(y_bad[n_p:])])
     j = int(np.argmax(z))
     raise SimulationDivergedError(f"closed loop diverged at t = {t_bad:.6g} s: |{names[j]}| = {z[j]:.4g} "

@@ -55,7 +55,7 @@ _SAFETY, _MIN_FACTOR, _MAX_FACTOR, _ERROR_EXPONENT = 0.9, 0.2, 10.0, -1.0 / 5.0
 PLANT_6DOF, PLANT_LINEAR = 0, 1
 CONTROLLER_ADAPTIVE, CONTROLLER_LQ = 0, 1
 FAIL_CONSTANT, FAIL_SCALE = 0, 1
-STATUS_OK, STATUS_HANDED_BACK = 0, 1
+STATUS_OK, STATUS_HANDED_BACK, STATUS_DIVERGED = 0, 1, 2
 
 
 @njit
@@ -212,21 +212,25 @@ def _too_large(y, x, n_p, limit):
 def rk45_segment(t0, t1, y0, t_eval, rtol, atol, max_step, limit, P, L, C, F, n_model, m_model, n_input):
     """Integrate the closed loop from t0 to t1 [s] as ``solve_ivp(method='RK45', t_eval=t_eval)``.
 
-    Returns ``(status, nfev, Y)`` with Y (n, len(t_eval)) the states at ``t_eval``; status 1 means
-    "hand the segment back" (divergence limit crossed, non-finite derivative, step too small).
+    Returns ``(status, nfev, Y, step, K, y)`` with Y (n, len(t_eval)) the states at ``t_eval``.
+    Status 1 means "hand the segment back" (non-finite derivative, step too small). Status 2 means the
+    last accepted step, from ``step[0]`` to ``step[1]`` [s], crossed the divergence limit; ``y`` is the
+    state at its start and ``K`` its stages, from which :class:`DivergedStep` rebuilds the step's dense
+    output to locate the crossing as solve_ivp does.
     """
     n = y0.size
     n_p = L[0][2]
     x, v, u = np.empty(n_model), np.empty(m_model), np.empty(n_input)
     Y = np.empty((n, t_eval.size))
     K = np.empty((7, n))
+    step = np.zeros(2)
     y = y0.copy()
     f = np.empty(n)
     if not loop_rhs(t0, y, P, L, C, F, f, x, v, u):
-        return STATUS_HANDED_BACK, 1, Y
+        return STATUS_HANDED_BACK, 1, Y, step, K, y
     nfev = 1
     if _too_large(y, x, n_p, limit) <= 0.0:
-        return STATUS_HANDED_BACK, nfev, Y
+        return STATUS_HANDED_BACK, nfev, Y, step, K, y
     # scipy.integrate._ivp.common.select_initial_step (order 4 error estimator)
     scale = atol + np.abs(y) * rtol
     d0, d1 = _rms(y / scale), _rms(f / scale)
@@ -238,7 +242,7 @@ def rk45_segment(t0, t1, y0, t_eval, rtol, atol, max_step, limit, P, L, C, F, n_
     ok = loop_rhs(t0 + h0, y1, P, L, C, F, f1, x, v, u)
     nfev += 1
     if not ok:
-        return STATUS_HANDED_BACK, nfev, Y
+        return STATUS_HANDED_BACK, nfev, Y, step, K, y
     d2 = _rms((f1 - f) / scale) / h0
     if d1 <= 1e-15 and d2 <= 1e-15:
         h1 = max(1e-6, h0 * 1e-3)
@@ -261,7 +265,7 @@ def rk45_segment(t0, t1, y0, t_eval, rtol, atol, max_step, limit, P, L, C, F, n_
         rejected = False
         while True:
             if h_abs < min_step:
-                return STATUS_HANDED_BACK, nfev, Y
+                return STATUS_HANDED_BACK, nfev, Y, step, K, y
             t_new = t + h_abs
             if t_new - t1 > 0:
                 t_new = t1
@@ -276,7 +280,7 @@ def rk45_segment(t0, t1, y0, t_eval, rtol, atol, max_step, limit, P, L, C, F, n_
                         acc += K[j, i] * _A[s, j]
                     y_stage[i] = y[i] + acc * h
                 if not loop_rhs(t + _C[s] * h, y_stage, P, L, C, F, K[s], x, v, u):
-                    return STATUS_HANDED_BACK, nfev + s, Y
+                    return STATUS_HANDED_BACK, nfev + s, Y, step, K, y
             for i in range(n):
                 acc = 0.0
                 for j in range(6):
@@ -285,7 +289,7 @@ def rk45_segment(t0, t1, y0, t_eval, rtol, atol, max_step, limit, P, L, C, F, n_
             ok = loop_rhs(t + h, y_new, P, L, C, F, K[6], x, v, u)
             nfev += 6
             if not ok:
-                return STATUS_HANDED_BACK, nfev, Y
+                return STATUS_HANDED_BACK, nfev, Y, step, K, y
             # error norm
             err2 = 0.0
             for i in range(n):
@@ -307,8 +311,9 @@ def rk45_segment(t0, t1, y0, t_eval, rtol, atol, max_step, limit, P, L, C, F, n_
         # accepted: the divergence event at the new point (evaluated on the step's end state, as solve_ivp)
         t_old = t
         t = t_new
-        if _too_large(y_new, x, n_p, limit) <= 0.0:
-            return STATUS_HANDED_BACK, nfev, Y
+        if _too_large(y_new, x, n_p, limit) <= 0.0:  # the step that crossed: t_old, t and its stages
+            step[0], step[1] = t_old, t
+            return STATUS_DIVERGED, nfev, Y, step, K, y
         # dense output at the sample times in (t_old, t]  (RkDenseOutput: y_old + h Q [x, x^2, x^3, x^4])
         while i_eval < t_eval.size and t_eval[i_eval] <= t:
             xi = (t_eval[i_eval] - t_old) / h
@@ -329,10 +334,40 @@ def rk45_segment(t0, t1, y0, t_eval, rtol, atol, max_step, limit, P, L, C, F, n_
         for i in range(n):
             y[i] = y_new[i]
             f[i] = K[6, i]
-    return STATUS_OK, nfev, Y
+    return STATUS_OK, nfev, Y, step, K, y
 
 
 # ----------------------------------------------------------------------------- building from components
+class DivergedStep:
+    """The RK45 step on which the closed loop crossed the divergence limit.
+
+    :meth:`locate` finds the crossing on the step's quartic dense output with the root finder and
+    tolerances solve_ivp uses for events (``brentq``, xtol = rtol = 4 eps), so the runner reports the
+    time and state it reports on the reference path.
+    """
+
+    def __init__(self, t_old, t_new, y_old, K, nfev):
+        self.t_old, self.t_new, self.y_old, self.nfev = t_old, t_new, y_old, nfev
+        self.h = t_new - t_old
+        self.Q = K.T.dot(_P)
+
+    def state(self, t):
+        """Dense-output state at ``t`` [s] within the step (scipy's RkDenseOutput)."""
+        x = (t - self.t_old) / self.h
+        p = np.cumprod(np.full(self._order, x))
+        return self.h * np.dot(self.Q, p) + self.y_old
+
+    _order = 4
+
+    def locate(self, event):
+        """``(t, y)`` where ``event(t, y)`` (the runner's divergence function) crosses zero in the step."""
+        from scipy.optimize import brentq
+
+        eps = np.finfo(float).eps
+        t = brentq(lambda s: event(s, self.state(s)), self.t_old, self.t_new, xtol=4 * eps, rtol=4 * eps)
+        return t, self.state(t)
+
+
 class CompiledLoop:
     """The compiled form of one closed loop (build it with :func:`compile_closed_loop`)."""
 
@@ -369,15 +404,20 @@ class CompiledLoop:
         return ops
 
     def solve_segment(self, t0, t1, y0, t_eval, *, active, rtol, atol, max_step_s, divergence_limit):
-        """``(Y, nfev)`` for one segment, or None when it must be flown by the reference path."""
+        """``(Y, nfev)`` for one segment, a :class:`DivergedStep` when the divergence limit was crossed,
+        or None when the segment must be flown by the reference path."""
         ops = self.failure_ops(active)
         if ops is None:
             return None
-        status, nfev, Y = rk45_segment(float(t0), float(t1), np.ascontiguousarray(y0, dtype=float),
-                                       np.ascontiguousarray(t_eval, dtype=float), float(rtol), float(atol),
-                                       float(max_step_s), float(divergence_limit), self.P, self.L, self.C, ops,
-                                       self.n_model, self.m_model, self.n_input)
-        return (Y, int(nfev)) if status == STATUS_OK else None
+        status, nfev, Y, step, K, y_old = rk45_segment(
+            float(t0), float(t1), np.ascontiguousarray(y0, dtype=float), np.ascontiguousarray(t_eval, dtype=float),
+            float(rtol), float(atol), float(max_step_s), float(divergence_limit), self.P, self.L, self.C, ops,
+            self.n_model, self.m_model, self.n_input)
+        if status == STATUS_OK:
+            return Y, int(nfev)
+        if status == STATUS_DIVERGED:
+            return DivergedStep(float(step[0]), float(step[1]), y_old.copy(), K.copy(), int(nfev))
+        return None
 
     def signals(self, Y, active):
         """Model states, commands and plant inputs ``(X, V, U)``, one row per column of Y (the

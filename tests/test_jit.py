@@ -105,6 +105,41 @@ def test_divergence_is_handed_back_to_the_reference_path():
     assert str(fast.value) == str(ref.value)
 
 
+def test_late_divergence_is_located_as_on_the_reference_path():
+    # An elevator jam at 4.88 crad from 8.78 s on the nonlinear plant: the adaptive gains drift until
+    # |K_hat_dtl_phi| reaches the limit near 44 s (a finding of the 1000-run sweep, docs/performance.md).
+    # The compiled loop locates the crossing on its step's dense output with solve_ivp's root finder.
+    # The blow-up amplifies round-off: a 1e-15 change of the state at the jam moves the crossing by
+    # ~3e-4 s (measured: reference path 43.9840 s, compiled 43.9837 s, and the reference path started
+    # from the compiled first segment's end state 43.9837 s). So: same state named, time within 1e-4.
+    from flightsim.batch import Variant
+
+    base = load_scenario("paper-case-1")
+    sc = Variant(0, ("de",), 8.776480707660365, 4.880961446071545).scenario(base)
+    setup = plant_setup(sc, "nonlinear")
+    ctrl = build_controller(sc, setup.model)
+    from flightsim.scenario import build_failures
+
+    failures = build_failures(sc, coordinates=setup.coordinates, plant_input_names=setup.plant.input_names,
+                              model_input_names=setup.model.input_names)
+    kw = dict(t_final_s=60.0, model=setup.model, coordinates=setup.coordinates, failures=failures,
+              x0_plant=setup.x0_plant, **sc.solver)
+    with pytest.raises(SimulationDivergedError) as fast:
+        simulate_closed_loop(setup.plant, ctrl, **kw)
+    with pytest.raises(SimulationDivergedError) as ref:
+        simulate_closed_loop(setup.plant, ctrl, compiled=False, **kw)
+    import re
+
+    def parsed(msg):
+        m = re.match(r"closed loop diverged at t = ([0-9.]+) s: \|(\w+)\|", msg)
+        return float(m.group(1)), m.group(2)
+
+    (t_fast, name_fast), (t_ref, name_ref) = parsed(str(fast.value)), parsed(str(ref.value))
+    assert name_fast == name_ref == "K_hat_dtl_phi"
+    assert_allclose(t_fast, t_ref, rtol=1e-4)
+    assert_allclose(t_fast, 43.98, atol=0.01)
+
+
 def test_unsupported_components_use_the_reference_path():
     sc = load_scenario("paper-case-1")
     setup = plant_setup(sc, "nonlinear")
