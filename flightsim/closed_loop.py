@@ -316,11 +316,8 @@ def _record(t_all, Y, actives, n_p, effective_input, controller, coords, identit
         while stop < N and actives[stop] is actives[start]:
             stop += 1
         batch = None if batch_signals is None else batch_signals(Y[:, start:stop], actives[start])
-        if batch is not None:
-            X[start:stop], V[start:stop], UP[start:stop] = batch
-            if positions is not None:  # a plant behind servos: record where the actuators actually are
-                for k in range(start, stop):
-                    UP[k] = positions(Y[:n_p, k], UP[k])
+        if batch is not None:  # the compiled loop's signals, actual positions and x_d included
+            X[start:stop], V[start:stop], UP[start:stop], XD[start:stop] = batch
             UA[start:stop] = coords.input_to_paper(UP[start:stop])
         else:
             for k in range(start, stop):
@@ -329,11 +326,10 @@ def _record(t_all, Y, actives, n_p, effective_input, controller, coords, identit
                     u = positions(Y[:n_p, k], u)
                 X[k], V[k], UP[k] = x, v, u
                 UA[k] = coords.input_to_paper(u)
+                xd = desired_state_or_none(controller, t_all[k], Y[n_p:, k])
+                if xd is not None:
+                    XD[k] = xd
         start = stop
-    for k in range(N):
-        xd = desired_state_or_none(controller, t_all[k], Y[n_p:, k])
-        if xd is not None:
-            XD[k] = xd
     series, units = {}, {}
 
     def put(name, values, unit):

@@ -184,9 +184,17 @@ def loop_rhs(t, y, P, L, C, F, dy, x, v, u):
 
 @njit
 def signals_many(Y, L, C, F, X, V, U):
-    """:func:`signals` for each column of Y into the rows of X, V, U."""
+    """:func:`signals` for each column of Y into the rows of X, V, U; for the 6-DOF plant U is then
+    the actual actuator positions (ActuatedPlant.positions: limited command, servo states)."""
+    kinds, lo, hi, dyn = L[0], L[7], L[8], L[9]
     for k in range(Y.shape[1]):
-        signals(Y[:, k].copy(), L, C, F, X[k], V[k], U[k])
+        y = Y[:, k].copy()
+        signals(y, L, C, F, X[k], V[k], U[k])
+        if kinds[0] == PLANT_6DOF:
+            for i in range(U.shape[1]):
+                U[k, i] = min(max(U[k, i], lo[i]), hi[i])
+            for j in range(dyn.size):
+                U[k, dyn[j]] = y[12 + j]
 
 
 @njit
@@ -420,15 +428,18 @@ class CompiledLoop:
         return None
 
     def signals(self, Y, active):
-        """Model states, commands and plant inputs ``(X, V, U)``, one row per column of Y (the
-        recorded samples of one segment), or None when the failures have no compiled form."""
+        """What the runner records at the samples Y (one column each, one segment): model states X,
+        commands V, plant inputs U as applied (the actual positions for a plant behind servos) and
+        desired states XD (the first n controller states of both controllers), or None when the
+        failures have no compiled form."""
         ops = self.failure_ops(active)
         if ops is None:
             return None
         N = Y.shape[1]
         X, V, U = np.empty((N, self.n_model)), np.empty((N, self.m_model)), np.empty((N, self.n_input))
         signals_many(np.ascontiguousarray(Y, dtype=float), self.L, self.C, ops, X, V, U)
-        return X, V, U
+        n_p = int(self.L[0][2])
+        return X, V, U, Y[n_p:n_p + self.n_model].T
 
 
 def _c(a, dtype=float) -> np.ndarray:
