@@ -222,7 +222,7 @@ def simulate_closed_loop(plant, controller, *, t_final_s: float, model=None, coo
     grid = np.unique(np.concatenate([np.arange(0.0, t_final_s, sample_dt_s), bounds]))
     fast = None
     if compiled and method == "RK45":
-        from .jit_loop import compile_closed_loop
+        from .jit_setup import compile_closed_loop
         fast = compile_closed_loop(plant, controller, coords, input_limiter=input_limiter, input_names=un)
     compiled_segments = 0
     active: tuple = ()

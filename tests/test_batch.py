@@ -86,9 +86,12 @@ def test_nonlinear_study_is_independent_of_worker_count():
 
 def test_dask_local_cluster_gives_the_same_table(variants, settings, serial):
     distributed = pytest.importorskip("distributed")  # in the test extra; CI installs it
+    from flightsim.executors import dask_executor
+
+    # the path of `flightsim sweep --scheduler ADDRESS`: a client connects to a running scheduler
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cl, \
-            distributed.Client(cl) as client:
-        result = run_batch(variants, settings, executor=client.get_executor())
+            dask_executor(cl.scheduler_address) as ex:
+        result = run_batch(variants, settings, executor=ex)
     assert result.rows(timing=False) == serial.rows(timing=False)
 
 
@@ -136,6 +139,19 @@ def test_sweep_cli_writes_table_plot_and_summary(tmp_path, capsys, serial):
     assert_allclose([float(r[col]) for r in rows[1:]], [r.final_error_norm for r in serial.records], rtol=0, atol=0)
     keep = [i for i, f in enumerate(RECORD_FIELDS) if f not in TIMING_FIELDS]
     assert [[r[i] for i in keep] for r in rows[1:]] == [[str(v) for v in row] for row in serial.rows(timing=False)]
+
+
+def test_progress_bar_reports_runs_and_finishes_the_line():
+    import io
+
+    from flightsim.cli.sweep import ProgressBar
+
+    out = io.StringIO()
+    bar = ProgressBar(stream=out, width=10, min_interval_s=0.0)
+    for k in range(1, 5):
+        bar(k, 4)
+    text = out.getvalue()
+    assert text.endswith("\n") and "[##########] 4/4 runs" in text and text.count("\r") == 4
 
 
 def test_sweep_cli_rejects_bad_ranges(capsys):

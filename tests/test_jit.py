@@ -15,7 +15,7 @@ from flightsim import jit_plant
 from flightsim.closed_loop import SimulationDivergedError, simulate_closed_loop
 from flightsim.experiment import plant_setup, run_scenario
 from flightsim.failures import EngineOut, HardOver, LossOfEffectiveness, StuckAt
-from flightsim.jit_loop import compile_closed_loop
+from flightsim.jit_setup import compile_closed_loop
 from flightsim.plant import make_plant
 from flightsim.scenario import build_controller, load_scenario
 from flightsim.trim import trim
