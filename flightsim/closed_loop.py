@@ -21,6 +21,12 @@ methods above; :class:`IdentityCoordinates` is the one for a plant that *is* the
 ``input_limiter`` is an optional hook ``(t, u) -> u`` for actuator position limits, applied after the
 failures (rate limits belong in the plant, as actuator states).
 
+Speed: for the component types :func:`flightsim.experiment.plant_setup` builds, and ``method="RK45"``,
+the same signal path and the same RK45 algorithm run compiled (:mod:`flightsim.jit_loop`,
+:mod:`flightsim.jit_setup`; numba), segment by segment; any other combination, and ``compiled=False``,
+runs the Python components through ``solve_ivp`` (the reference path). The two agree to round-off
+(``tests/test_jit.py``; timings in ``docs/performance.md``).
+
 Recorded series (all in the design model's units unless prefixed ``plant_``): each model state
 ``<x>``, desired state ``<x>_d``, error ``<x>_e`` = x - x_d, ``error_norm`` (2-norm of e), each input
 as commanded ``<u>_cmd`` and as applied ``<u>`` (after failures and limits; for a plant with a
@@ -131,7 +137,7 @@ def simulate_closed_loop(plant, controller, *, t_final_s: float, model=None, coo
         With ``method="RK45"``, integrate with the compiled closed loop of :mod:`flightsim.jit_loop`
         where the components have a compiled form (numba installed; the configurations of
         :func:`flightsim.experiment.plant_setup`): the same equations and the same RK45 algorithm, to
-        round-off, about 20 times faster. False always uses ``solve_ivp`` with the Python components
+        round-off, about 30 times faster. False always uses ``solve_ivp`` with the Python components
         (the reference path). ``meta['solver']['compiled']`` says which ran.
 
     Returns
