@@ -1,5 +1,7 @@
 """Compiled closed loop: plant, servos, coordinates, controller and failures in one numba function,
-integrated by a compiled copy of scipy's RK45.
+integrated by a compiled copy of scipy's RK45. Every compiled function of the package is in this file
+(numba's cache notices changes of this file only); nothing here is used unless numba is installed
+(:data:`AVAILABLE`).
 
 :func:`flightsim.closed_loop.simulate_closed_loop` stays the one place plant, controller and failures
 meet: it asks :func:`flightsim.jit_setup.compile_closed_loop` for a compiled form of the components it was given, and
@@ -16,7 +18,8 @@ uses it segment by segment when there is one. There is one for the configuration
 
 Anything else returns None and the runner uses the Python components with ``solve_ivp``. The
 compiled form computes the same signal path as the runner (module docstring of
-:mod:`flightsim.closed_loop`) from the same constants; the plant is :mod:`flightsim.jit_plant`.
+:mod:`flightsim.closed_loop`) from the same constants; the plant's constants come from :mod:`flightsim.jit_plant`. Out-of-model
+conditions (an altitude outside the atmosphere) give NaN derivatives rather than an exception.
 
 The integrator reproduces ``solve_ivp(method="RK45", t_eval=...)``: the Dormand-Prince 5(4) tableau,
 scipy's initial step selection, error norm, step-size controller (safety 0.9, factors 0.2-10, no
@@ -33,7 +36,28 @@ import math
 
 import numpy as np
 
-from .jit_plant import njit, plant_rhs
+try:  # numba is a dependency, but the package works (slower) where it cannot be installed
+    import numba
+    AVAILABLE = True
+except ImportError:  # pragma: no cover - depends on the environment
+    numba = None
+    AVAILABLE = False
+
+
+def njit(fn):
+    """numba.njit with the on-disk cache (compiled once per machine), or the plain function without numba."""
+    return numba.njit(cache=True, nogil=True)(fn) if AVAILABLE else fn
+
+
+# Layout of the float parameter vector of flightsim.jit_plant.plant_parameters(). numba's on-disk
+# cache is invalidated only when *this* file changes, so every compiled function lives here and every
+# physical constant reaches the kernels as an argument, never as a compiled-in global from another
+# module (a constant changed in units.py, gravity.py, atmosphere.py or plant.py must not stay frozen
+# in a cached kernel).
+(P_MASS, P_IX, P_IY, P_IZ, P_J, P_DET, P_SPAN, P_CHORD, P_AREA, P_RHO_REF, P_GRAVITY, P_ATM_ALT, P_HAS_AERO,
+ P_G0, P_EARTH_R, P_M_PER_FT, P_FT_PER_M, P_SLUG, P_GMR, P_R_AIR, P_GAMMA, P_R0, P_ALT_MIN, P_ALT_MAX,
+ P_V_MIN) = range(25)
+N_PLANT_PARAMETERS = 25
 
 # RK45 (Dormand-Prince) coefficients, as scipy.integrate.RK45
 _C = np.array([0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1])
@@ -58,6 +82,126 @@ FAIL_CONSTANT, FAIL_SCALE = 0, 1
 STATUS_OK, STATUS_HANDED_BACK, STATUS_DIVERGED = 0, 1, 2
 
 
+# ----------------------------------------------------------------------------- the 6-DOF plant
+@njit
+def atmosphere_rho_a(altitude_ft, pf, atm):
+    """Density [slug/ft^3] and speed of sound [ft/s], as :func:`flightsim.atmosphere.atmosphere_scalar`
+    (NaN outside the model); ``atm`` from :func:`atmosphere_table`."""
+    if not (pf[P_ALT_MIN] <= altitude_ft <= pf[P_ALT_MAX]):
+        return math.nan, math.nan
+    r0, gmr, r_air = pf[P_R0], pf[P_GMR], pf[P_R_AIR]
+    z = altitude_ft * pf[P_M_PER_FT]
+    h = r0 * z / (r0 + z)
+    i = 0
+    while i < 6 and h >= atm[0, i + 1]:
+        i += 1
+    tb, pb, lapse = atm[2, i], atm[3, i], atm[1, i]
+    dh = h - atm[0, i]
+    if lapse == 0.0:
+        t = tb
+        p = pb * math.exp(-gmr * dh / tb)
+    else:
+        t = tb + lapse * dh
+        p = pb * (tb / t) ** (gmr / lapse)
+    rho = p / (r_air * t)
+    a = math.sqrt(pf[P_GAMMA] * r_air * t)
+    return rho / pf[P_SLUG], a * pf[P_FT_PER_M]
+
+
+@njit
+def _loads(c0, c1, c2, c3, c4, c5, qs, sa, ca, span, chord):
+    """Body-axis forces and moments from (CL, CD, Cm, CY, Cl, Cn), as flightsim.plant._body_loads."""
+    X = qs * (c0 * sa - c1 * ca)
+    Z = qs * (-c0 * ca - c1 * sa)
+    return X, qs * c3, Z, qs * span * c4, qs * chord * c2, qs * span * c5
+
+
+@njit
+def plant_rhs(x, u, pf, aero_const, aero_idx, aero_val, aero_count, aero_ad, engines, atm, out):
+    """Write xdot = f(x, u) of the 12-state plant into ``out`` (order and units of flightsim.state)."""
+    ub, v, w, p, q, r, phi, theta, psi, h = x[0], x[1], x[2], x[3], x[4], x[5], x[6], x[7], x[8], x[11]
+    de, dtl, dtr, dal, dar, dr = u[0], u[1], u[2], u[3], u[4], u[5]
+    m = pf[P_MASS]
+    if pf[P_GRAVITY] == 0.0:
+        g = pf[P_G0]
+    else:
+        ratio_g = pf[P_EARTH_R] / (pf[P_EARTH_R] + h)
+        g = pf[P_G0] * ratio_g * ratio_g
+    rho, a = atmosphere_rho_a(h if math.isnan(pf[P_ATM_ALT]) else pf[P_ATM_ALT], pf, atm)
+    v_min = pf[P_V_MIN]
+    vt = math.sqrt(ub * ub + v * v + w * w)
+    qbar = 0.5 * rho * vt * vt
+    sth, cth = math.sin(theta), math.cos(theta)
+    sph, cph = math.sin(phi), math.cos(phi)
+
+    X0 = Y0 = Z0 = L0 = M0 = N0 = 0.0
+    Xa = Ya = Za = La = Ma = Na = 0.0
+    if pf[P_HAS_AERO] != 0.0:
+        span, chord = pf[P_SPAN], pf[P_CHORD]
+        alpha = beta = 0.0
+        if vt > v_min:
+            alpha = math.atan2(w, ub)
+            beta = math.asin(max(-1.0, min(1.0, v / vt)))
+            hb, hc = span / (2 * vt), chord / (2 * vt)
+        else:
+            hb = hc = 0.0
+        var = (alpha, beta, 0.0, p * hb, q * hc, r * hb, vt / a, de, dal, dar, dr)
+        c = np.empty(6)
+        for k in range(6):
+            const = aero_const[k]
+            for j in range(aero_count[k]):
+                const += aero_val[k, j] * var[aero_idx[k, j]]
+            c[k] = const
+        qs = qbar * pf[P_AREA]
+        sa, ca = math.sin(alpha), math.cos(alpha)
+        X0, Y0, Z0, L0, M0, N0 = _loads(c[0], c[1], c[2], c[3], c[4], c[5], qs, sa, ca, span, chord)
+        Xa, Ya, Za, La, Ma, Na = _loads(aero_ad[0] * hc, aero_ad[1] * hc, aero_ad[2] * hc, aero_ad[3] * hc,
+                                        aero_ad[4] * hc, aero_ad[5] * hc, qs, sa, ca, span, chord)
+
+    FXt = FZt = Lt = Mt = Nt = 0.0
+    if engines.shape[0] > 0:
+        ratio = rho / pf[P_RHO_REF]
+        for k in range(min(engines.shape[0], 2)):  # engine k is driven by throttle k (dtl, dtr)
+            thr = dtl if k == 0 else dtr
+            tk = thr * engines[k, 0] * ratio ** engines[k, 1]
+            fx, fz = tk * math.cos(engines[k, 2]), -tk * math.sin(engines[k, 2])
+            ex, ey, ez = engines[k, 3], engines[k, 4], engines[k, 5]
+            FXt += fx
+            FZt += fz
+            Lt += ey * fz
+            Mt += ez * fx - ex * fz
+            Nt += -ey * fx
+
+    au = (X0 + FXt) / m - g * sth - q * w + r * v
+    aw = (Z0 + FZt) / m + g * cth * cph - p * v + q * ub
+    vuw2 = ub * ub + w * w
+    denom = vuw2 - (ub * Za - w * Xa) / m
+    alpha_dot = (ub * aw - w * au) / denom if vuw2 > v_min ** 2 else 0.0
+    out[0] = au + Xa / m * alpha_dot
+    out[2] = aw + Za / m * alpha_dot
+    out[1] = (Y0 + Ya * alpha_dot) / m + g * cth * sph - r * ub + p * w
+
+    Ix, Iy, Iz, J = pf[P_IX], pf[P_IY], pf[P_IZ], pf[P_J]
+    Lm = L0 + La * alpha_dot + Lt
+    Mm = M0 + Ma * alpha_dot + Mt
+    Nm = N0 + Na * alpha_dot + Nt
+    rl = Lm - (Iz - Iy) * q * r - J * q * p
+    rn = Nm - (Iy - Ix) * q * p + J * q * r
+    out[3] = (Iz * rl - J * rn) / pf[P_DET]
+    out[5] = (Ix * rn - J * rl) / pf[P_DET]
+    out[4] = (Mm - (Ix - Iz) * p * r - J * (r * r - p * p)) / Iy
+
+    tth = sth / cth
+    out[6] = p + tth * (q * sph + r * cph)
+    out[7] = q * cph - r * sph
+    out[8] = (q * sph + r * cph) / cth
+    sps, cps = math.sin(psi), math.cos(psi)
+    out[9] = (ub * cth * cps + v * (sph * sth * cps - cph * sps) + w * (cph * sth * cps + sph * sps))
+    out[10] = (ub * cth * sps + v * (sph * sth * sps + cph * cps) + w * (cph * sth * sps - sph * cps))
+    out[11] = ub * sth - v * sph * cth - w * cph * cth
+
+
+# ----------------------------------------------------------------------------- the closed loop
 @njit
 def signals(y, L, C, F, x, v, u):
     """The runner's signal path at state y: model state x, command v (model units), plant input u
@@ -123,7 +267,7 @@ def loop_rhs(t, y, P, L, C, F, dy, x, v, u):
     signals(y, L, C, F, x, v, u)  # x, v, u of the signal path
     # plant derivatives
     if plant_kind == PLANT_6DOF:
-        pf, aero_const, aero_idx, aero_val, aero_count, aero_ad, engines = P
+        pf, aero_const, aero_idx, aero_val, aero_count, aero_ad, engines, atm = P
         pos = np.empty(u.size)
         for i in range(u.size):
             pos[i] = min(max(u[i], lo[i]), hi[i])            # Actuators.limit
@@ -132,7 +276,7 @@ def loop_rhs(t, y, P, L, C, F, dy, x, v, u):
             r_k = (pos[dyn[k]] - xa) / tau[k]
             dy[12 + k] = min(max(r_k, -rate[k]), rate[k])
             pos[dyn[k]] = xa                                 # servo position drives the plant
-        plant_rhs(y[:12], pos, pf, aero_const, aero_idx, aero_val, aero_count, aero_ad, engines, dy[:12])
+        plant_rhs(y[:12], pos, pf, aero_const, aero_idx, aero_val, aero_count, aero_ad, engines, atm, dy[:12])
     else:
         for i in range(n_p):
             s1 = 0.0

@@ -12,7 +12,8 @@ import numpy as np
 
 from .jit_loop import (_P, CONTROLLER_ADAPTIVE, CONTROLLER_LQ, FAIL_CONSTANT, FAIL_SCALE, PLANT_6DOF, PLANT_LINEAR,
                        STATUS_DIVERGED, STATUS_OK, rk45_segment, signals_many)
-from .jit_plant import AVAILABLE, plant_parameters
+from .jit_loop import AVAILABLE, N_PLANT_PARAMETERS
+from .jit_plant import plant_parameters
 
 
 class DivergedStep:
@@ -164,7 +165,8 @@ def compile_closed_loop(plant, controller, coordinates, *, input_limiter=None, i
              empty2, empty2)
         n_model = _STATE_IDX.size
     else:
-        P = (np.zeros(13), empty1, np.zeros((0, 0), np.int64), empty2, np.zeros(0, np.int64), empty1, empty2)
+        P = (np.zeros(N_PLANT_PARAMETERS), empty1, np.zeros((0, 0), np.int64), empty2, np.zeros(0, np.int64), empty1,
+             empty2, empty2)
         A, B = _c(plant.A, float), _c(plant.B, float)
         n_p, n_in = A.shape[0], B.shape[1]
         L = (np.array([PLANT_LINEAR, 0, n_p], np.int64), np.zeros(0, np.int64), empty1, empty1, empty1, empty1,

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from flightsim import jit_plant
+from flightsim import jit_loop, jit_plant
 from flightsim.closed_loop import SimulationDivergedError, simulate_closed_loop
 from flightsim.experiment import plant_setup, run_scenario
 from flightsim.failures import EngineOut, HardOver, LossOfEffectiveness, StuckAt
@@ -20,7 +20,7 @@ from flightsim.plant import make_plant
 from flightsim.scenario import build_controller, load_scenario
 from flightsim.trim import trim
 
-pytestmark = pytest.mark.skipif(not jit_plant.AVAILABLE, reason="numba is not installed (a dependency)")
+pytestmark = pytest.mark.skipif(not jit_loop.AVAILABLE, reason="numba is not installed (a dependency)")
 
 
 @pytest.mark.parametrize("options", [{}, {"gravity": "inverse-square"}, {"atmosphere_altitude_ft": 35000.0}])
@@ -34,14 +34,25 @@ def test_compiled_plant_matches_python_plant(options):
         x = np.array(tp.x) * (1 + 0.3 * rng.standard_normal(12)) + 0.1 * rng.standard_normal(12)
         x[11] = tp.x[11] + 3000.0 * rng.standard_normal()
         u = np.array(tp.u) + 0.1 * rng.standard_normal(6)
-        jit_plant.plant_rhs(x, u, *prm, out)
+        jit_loop.plant_rhs(x, u, *prm, out)
         # Same operations in the same order: identical here; 1e-14 allows a platform whose compiled
         # sin/cos/atan2 differ from Python's in the last bit.
         assert_allclose(out, plant.derivatives(0.0, x, u), rtol=1e-14, atol=1e-300)
 
 
+def test_compiled_atmosphere_matches_us1976_in_every_layer():
+    from flightsim.atmosphere import atmosphere_scalar
+
+    prm = jit_plant.plant_parameters(make_plant())
+    for h in np.linspace(-16000.0, 282000.0, 997):  # every layer of the model, its ends included
+        _, _, rho, a = atmosphere_scalar(h)
+        # same formulas in the same order: identical; 1e-14 for last-bit differences of exp/pow
+        assert_allclose(jit_loop.atmosphere_rho_a(h, prm[0], prm[-1]), (rho, a), rtol=1e-14)
+
+
 def test_compiled_atmosphere_outside_the_model_is_nan():
-    rho, a = jit_plant.atmosphere_rho_a(400000.0)
+    pf, atm = jit_plant.plant_parameters(make_plant())[0], jit_plant.plant_parameters(make_plant())[-1]
+    rho, a = jit_loop.atmosphere_rho_a(400000.0, pf, atm)
     assert np.isnan(rho) and np.isnan(a)
 
 
