@@ -42,6 +42,9 @@ from .trim import trim
 PLANT_KINDS = ("nonlinear", "linear", "paper-linear")
 """Plant kinds :func:`plant_setup` can build."""
 
+PROGRESS_STEPS = 20
+"""The integrator restarts every 1/20 of a run, shown or not, so the progress display changes no bit."""
+
 LONGITUDINAL = ("u", "w", "q", "theta")
 """Longitudinal states of the paper's model (upper block of II.12)."""
 LATERAL = ("v", "r", "p", "phi", "psi")
@@ -157,7 +160,8 @@ def run_scenario(scenario, *, plant_kind: str = "paper-linear", controller_type:
     hold_atmosphere, actuator_dynamics : bool
         Options of :func:`plant_setup`.
     progress : callable ``(t_s, t_final_s) -> None``, optional
-        Called every 5 % of the run.
+        Called every 5 % of the run. The integrator restarts at those times whether or not a
+        progress function is given (:data:`PROGRESS_STEPS`), so results do not depend on it.
     setup : PlantSetup, optional
         A setup built earlier by :func:`plant_setup` for this scenario (saves the trim in sweeps).
 
@@ -183,7 +187,7 @@ def run_scenario(scenario, *, plant_kind: str = "paper-linear", controller_type:
         setup.plant, controller, t_final_s=duration, model=setup.model, coordinates=setup.coordinates,
         failures=failures, x0_plant=setup.x0_plant, input_limiter=setup.input_limiter,
         sample_dt_s=sc.sample_dt_s, **sc.solver,
-        chunk_s=None if progress is None else duration / 20, progress=progress,
+        chunk_s=duration / PROGRESS_STEPS, progress=progress,
         meta={"scenario": sc.name, "plant_kind": setup.kind, "controller_type": controller_type or sc.controller.type,
               "design_B": np.asarray(setup.model.B), "r_d": list(sc.r_d), "hold_atmosphere": hold_atmosphere,
               "actuator_dynamics": actuator_dynamics})

@@ -97,9 +97,9 @@ def test_adaptive_tracks_better_than_fixed_lq_after_the_recoverable_jam(runs):
     assert rms["nonlinear"] < 0.75 * rms["nonlinear_lq"]
 
 
-def test_runs_are_reproducible_bit_for_bit():
-    a = run_scenario("paper-case-2", plant_kind="nonlinear", duration_s=30.0)
-    b = run_scenario("paper-case-2", plant_kind="nonlinear", duration_s=30.0)
+def test_runs_are_reproducible_bit_for_bit_with_or_without_progress_display():
+    a = run_scenario("paper-case-2", plant_kind="nonlinear", duration_s=60.0)
+    b = run_scenario("paper-case-2", plant_kind="nonlinear", duration_s=60.0, progress=lambda t, t_end: None)
     for name in a.names:
         assert np.array_equal(a[name], b[name]), name
 
