@@ -125,7 +125,8 @@ class ActuatedPlant:
     actuators reach (:meth:`Actuators.positions`). With no dynamic actuators the state is the plant's
     own and only the position limits act. Failures (:mod:`flightsim.failures`) are applied by the
     runner to the command, upstream of this model: a jammed surface is held at its failed position
-    through its servo, which reaches it within a few time constants (0.05 s for the 747 data).
+    through its servo, which reaches it within a few time constants (0.05 s for the 747 data). A
+    surface locked where it is takes the servo's actual position (:meth:`positions`) at the failure.
     """
 
     plant: object

@@ -234,12 +234,15 @@ def simulate_closed_loop(plant, controller, *, t_final_s: float, model=None, coo
     active: tuple = ()
     samples_t, samples_y, samples_active = [], [], []
     nfev = 0
+    positions = getattr(plant, "positions", None)
     for k in range(len(bounds) - 1):
         t0, t1 = bounds[k], bounds[k + 1]
         starting = [f for f in pending if f.t_s <= t0]
         if starting:
             resolved = []
             _, _, u_before = effective_input(t0, y, active)
+            if positions is not None:  # behind servos, a surface locks where it actually is
+                u_before = positions(y[:n_p], u_before)
             for f in starting:
                 resolved.append(f.resolve(u_before[un.index(f.input_name)]) if isinstance(f, LockedInPlace) else f)
             active = tuple(sorted(active + tuple(resolved), key=lambda f: f.t_s))
