@@ -46,6 +46,19 @@ def compute():
                 }
         cases[case] = rows
     sweeps = {case: reference_sweep(case, R_D_SWEEP) for case in ("paper-case-1", "paper-case-2")}
+    scheduled = []
+    for case in ("paper-case-1", "paper-case-2"):
+        sc = load_scenario(case)
+        fixed, sched = plant_setup(sc, "nonlinear"), plant_setup(sc, "nonlinear", schedule_trim=True)
+        for r_d in (0.1, 1.0):
+            lin = run_scenario(sc, plant_kind="linear", r_d=[r_d])
+            for label, st in (("fixed (paper)", fixed), ("scheduled", sched)):
+                nl = run_scenario(sc, plant_kind="nonlinear", r_d=[r_d], setup=st)
+                d = channel_departure(nl, lin)
+                s = summarize(nl)
+                scheduled.append((case, r_d, label, d["longitudinal"]["relative_to_desired"],
+                                  d["lateral"]["relative_to_desired"], s["final_error_norm"],
+                                  [k for k, v in s["limit_hit"].items() if v]))
     sc = load_scenario("paper-case-1")
     setup = plant_setup(sc, "nonlinear")
     tp = setup.trim_point
@@ -57,7 +70,7 @@ def compute():
     x_inf = lq.desired_final_state()
     v_inf = lq.design.K @ x_inf + lq.kappa @ np.atleast_1d(sc.r_d)
     margin = (1.0 - tp.u[1]) * coords.input_scale[1]
-    return {"cases": cases, "sweeps": sweeps, "x_inf": x_inf, "v_inf": v_inf, "margin": margin, "trim": tp,
+    return {"cases": cases, "sweeps": sweeps, "scheduled": scheduled, "x_inf": x_inf, "v_inf": v_inf, "margin": margin, "trim": tp,
             "kappa": sc.controller.kappa}
 
 
@@ -107,6 +120,17 @@ def render(res) -> str:
           "  isolates the effect, never the default.",
           "- The domain where the linear design carries over, named in the tests: r_d <= 0.1 with the held",
           "  atmosphere for both channels, r_d <= 0.1 with the real atmosphere for the lateral channel.", "",
+          "### A remedy: the trim scheduled with altitude (`--schedule-trim`, an option)", "",
+          "`flightsim/scheduling.py` trims the aircraft every 250 ft within 2,000 ft of the design altitude",
+          "and measures the controller's perturbation from the trim at the current altitude, feeding the",
+          "trim input's change forward (the (A, B) design is not rescheduled). Real atmosphere:", "",
+          "| case | r_d | design | longitudinal | lateral | final error | limits reached |",
+          "|---|---|---|---|---|---|---|"]
+    for case, r_d, label, lon, lat, fin, lim in res["scheduled"]:
+        L.append(f"| {case} | {r_d:g} | {label} | {100 * lon:.1f} % | {100 * lat:.1f} % | {fin:.4f} | "
+                 f"{', '.join(lim) or 'none'} |")
+    L += ["", "Scheduling the trim removes the altitude effect as completely as holding the atmosphere does,",
+          "with the real atmosphere; it cannot create thrust, so at r_d = 1 the throttles still saturate.", "",
           "## 3. Adaptive against fixed LQ after each jam (real atmosphere)", "",
           "RMS of the lateral-directional error after the failure, nonlinear plant (linear prediction in",
           "brackets), and the final error norm.", "",

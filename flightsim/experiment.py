@@ -36,6 +36,7 @@ from .linear_plant import LinearPlant, load_linear_plant
 from .linearize import linearize
 from .plant import make_plant
 from .scenario import Scenario, build_controller, build_failures, load_scenario
+from .scheduling import ScheduledCoordinates, ScheduledPlant, TrimSchedule
 from .state import INPUT_NAMES, INPUT_UNITS, STATE_NAMES
 from .trim import trim
 
@@ -72,6 +73,8 @@ class PlantSetup:
         The actuator model of an actuated plant.
     model_coordinates : PaperCoordinates or None
         The map between the nonlinear plant and the paper's coordinates about the trim.
+    schedule : TrimSchedule or None
+        The altitude schedule of the trim, when ``schedule_trim`` was asked for.
     """
 
     plant: object
@@ -83,6 +86,7 @@ class PlantSetup:
     trim_point: object = None
     actuators: Actuators | None = None
     model_coordinates: object = None
+    schedule: object = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -103,7 +107,7 @@ class _ActuatedCoordinates:
 
 
 def plant_setup(scenario: Scenario, plant_kind: str, *, hold_atmosphere: bool = False,
-                actuator_dynamics: bool = True) -> PlantSetup:
+                actuator_dynamics: bool = True, schedule_trim: bool = False) -> PlantSetup:
     """Build the plant, design model and coordinates for ``plant_kind`` (one of :data:`PLANT_KINDS`).
 
     Parameters
@@ -116,6 +120,9 @@ def plant_setup(scenario: Scenario, plant_kind: str, *, hold_atmosphere: bool = 
     actuator_dynamics : bool
         ``nonlinear`` only: rate-limited servo lags where the aircraft data give them (default True);
         position limits always apply.
+    schedule_trim : bool
+        ``nonlinear`` only: move the design's equilibrium with the altitude
+        (:mod:`flightsim.scheduling`; default False: the paper's fixed design).
     """
     if plant_kind == "paper-linear":
         plant = load_linear_plant(scenario.linear_plant)
@@ -137,14 +144,19 @@ def plant_setup(scenario: Scenario, plant_kind: str, *, hold_atmosphere: bool = 
                           model_coordinates=model.coordinates)
     actuators = Actuators.from_aircraft(plant.aircraft, dynamics=actuator_dynamics)
     actuated = ActuatedPlant(plant, actuators)
-    return PlantSetup(plant=actuated, model=design, coordinates=_ActuatedCoordinates(model.coordinates),
+    flown, coordinates, schedule = actuated, _ActuatedCoordinates(model.coordinates), None
+    if schedule_trim:
+        schedule = TrimSchedule.build(plant, tp, airspeed_ft_s=scenario.airspeed_ft_s)
+        flown, coordinates = ScheduledPlant(actuated, schedule), ScheduledCoordinates(model.coordinates, schedule)
+    return PlantSetup(plant=flown, model=design, coordinates=coordinates,
                       x0_plant=actuated.initial_state(tp.x, tp.u), kind=plant_kind, trim_point=tp,
-                      actuators=actuators, model_coordinates=model.coordinates)
+                      actuators=actuators, model_coordinates=model.coordinates, schedule=schedule)
 
 
 def run_scenario(scenario, *, plant_kind: str = "paper-linear", controller_type: str | None = None,
                  duration_s: float | None = None, r_d=None, hold_atmosphere: bool = False,
-                 actuator_dynamics: bool = True, progress=None, setup: PlantSetup | None = None):
+                 actuator_dynamics: bool = True, schedule_trim: bool = False, progress=None,
+                 setup: PlantSetup | None = None):
     """Fly a scenario (name, path or :class:`~flightsim.scenario.Scenario`); returns the SimResult.
 
     Parameters
@@ -157,7 +169,7 @@ def run_scenario(scenario, *, plant_kind: str = "paper-linear", controller_type:
         Override the scenario's duration [s].
     r_d : sequence of float, optional
         Override the scenario's constant reference input (for reference-size sweeps).
-    hold_atmosphere, actuator_dynamics : bool
+    hold_atmosphere, actuator_dynamics, schedule_trim : bool
         Options of :func:`plant_setup`.
     progress : callable ``(t_s, t_final_s) -> None``, optional
         Called every 5 % of the run. The integrator restarts at those times whether or not a
@@ -172,8 +184,8 @@ def run_scenario(scenario, *, plant_kind: str = "paper-linear", controller_type:
     sc = load_scenario(scenario) if isinstance(scenario, (str, Path)) else scenario
     if r_d is not None:
         sc = dataclasses.replace(sc, r_d=tuple(float(v) for v in np.atleast_1d(r_d)))
-    setup = plant_setup(sc, plant_kind, hold_atmosphere=hold_atmosphere,
-                        actuator_dynamics=actuator_dynamics) if setup is None else setup
+    setup = plant_setup(sc, plant_kind, hold_atmosphere=hold_atmosphere, actuator_dynamics=actuator_dynamics,
+                        schedule_trim=schedule_trim) if setup is None else setup
     if setup.kind == "linear":
         sc = _engine_out_as_perturbation(sc, setup)
     controller = build_controller(sc, setup.model, controller_type=controller_type)
@@ -190,8 +202,8 @@ def run_scenario(scenario, *, plant_kind: str = "paper-linear", controller_type:
         chunk_s=duration / PROGRESS_STEPS, progress=progress,
         meta={"scenario": sc.name, "plant_kind": setup.kind, "controller_type": controller_type or sc.controller.type,
               "design_B": np.asarray(setup.model.B), "r_d": list(sc.r_d), "hold_atmosphere": hold_atmosphere,
-              "actuator_dynamics": actuator_dynamics})
-    if isinstance(setup.plant, ActuatedPlant):
+              "actuator_dynamics": actuator_dynamics, "schedule_trim": setup.schedule is not None})
+    if setup.actuators is not None:
         result = _with_plant_outputs(result, setup)
     return result
 
@@ -217,7 +229,8 @@ def _with_plant_outputs(result, setup: PlantSetup):
     y = np.column_stack([result[f"plant_{name}"] for name in STATE_NAMES])
     u = np.column_stack([result[f"plant_{name}"] for name in INPUT_NAMES])  # actual positions (runner)
     series, units = dict(result.series), dict(result.units)
-    outs = [setup.plant.plant.outputs(t, yk, uk) for t, yk, uk in zip(result.t_s, y, u)]
+    aircraft_plant = (setup.plant.plant.plant if setup.schedule is not None else setup.plant.plant)
+    outs = [aircraft_plant.outputs(t, yk, uk) for t, yk, uk in zip(result.t_s, y, u)]
     for name, unit in (("alpha", "rad"), ("beta", "rad"), ("airspeed", "ft/s"), ("thrust_left", "lbf"),
                        ("thrust_right", "lbf"), ("qbar", "lbf/ft^2")):
         series[name], units[name] = np.array([o[name] for o in outs]), unit
@@ -225,6 +238,9 @@ def _with_plant_outputs(result, setup: PlantSetup):
     meta["actuator_limits"] = {name: (float(setup.actuators.minimum[i]), float(setup.actuators.maximum[i]))
                                for i, name in enumerate(INPUT_NAMES)}
     meta["trim"] = setup.trim_point.summary()
+    if setup.schedule is not None:
+        meta["schedule_trim_range_ft"] = [float(setup.schedule.altitudes_ft[0]), float(setup.schedule.altitudes_ft[-1])]
+        meta["schedule_trim_covered"] = setup.schedule.covers(result["plant_h"])
     return dataclasses.replace(result, series=series, units=units, meta=meta)
 
 
@@ -274,6 +290,10 @@ def summarize(result) -> dict:
         summary["any_limit_hit"] = any(summary["limit_hit"].values())
         summary["trim"] = meta["trim"]
         summary["hold_atmosphere"] = meta["hold_atmosphere"]
+        summary["schedule_trim"] = meta["schedule_trim"]
+        if meta["schedule_trim"]:
+            summary["schedule_trim_range_ft"] = meta["schedule_trim_range_ft"]
+            summary["schedule_trim_covered"] = meta["schedule_trim_covered"]
     if "design_B" in meta and meta["failure_pattern"]:
         a = analyze_pattern(meta["design_B"], meta["failure_pattern"], state_names=names,
                             input_names=meta["model_input_names"])

@@ -30,6 +30,9 @@ def register(sub) -> None:
     p.add_argument("--hold-atmosphere", action="store_true",
                    help="nonlinear plant: keep the atmosphere at the trim altitude while the aircraft climbs "
                         "(an option to isolate the altitude effect; default: the real atmosphere)")
+    p.add_argument("--schedule-trim", action="store_true",
+                   help="nonlinear plant: move the design's equilibrium with the altitude (trim scheduling, a "
+                        "remedy for the climbing reference; flightsim/scheduling.py; default: the paper's fixed design)")
     p.add_argument("--no-actuator-dynamics", action="store_true",
                    help="nonlinear plant: position limits only, no servo lag or rate limit")
     p.add_argument("--no-linear-compare", action="store_true",
@@ -52,7 +55,8 @@ def run(args) -> int:
         result = run_scenario_jsbsim(scenario, **options)
     else:
         result = run_scenario(scenario, plant_kind=args.plant, hold_atmosphere=args.hold_atmosphere,
-                              actuator_dynamics=not args.no_actuator_dynamics, progress=progress, **options)
+                              actuator_dynamics=not args.no_actuator_dynamics, schedule_trim=args.schedule_trim,
+                              progress=progress, **options)
     if show:
         print(file=sys.stderr)
     summary = summarize(result)

@@ -1,0 +1,148 @@
+"""Trim scheduled with altitude: a labelled remedy for the paper's climbing reference.
+
+The paper's reference trajectory is a steady climb, while its linear model (and ours) has no
+altitude state: as the aircraft climbs through the real atmosphere the density falls, the
+equilibrium moves (per 1,000 ft at 774 ft/s: +5.2 ft/s of w, i.e. about +0.4 deg of alpha, and +0.059
+of throttle), and the design, which measures perturbations from the trim at the design altitude,
+sees that drift as a tracking error (docs/nonlinear_flight.md, about 60 % of the commanded motion in
+the longitudinal channel).
+
+Trim scheduling moves the design's equilibrium with the altitude: the plant is trimmed at the
+design airspeed on a grid of altitudes, and at altitude h the controller's perturbation state is
+measured from the trim at h (:class:`ScheduledCoordinates`) while the trim input's change from the
+design trim is fed forward to the actuators (:class:`ScheduledPlant`). Both interpolate linearly
+in h between grid points; outside the grid they hold the end values, and :meth:`TrimSchedule.covers`
+tells whether a flight stayed inside (reported in the run summary). The (A, B) design itself is not
+rescheduled: only the equilibrium it is linearized about follows the altitude.
+
+This is an option (``flightsim run --schedule-trim``), never the default: the default flies the
+paper's design as the paper states it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .state import N_STATES, S
+from .trim import TrimError, trim
+
+
+@dataclass(frozen=True, eq=False)
+class TrimSchedule:
+    """Trim offsets from a design trim, tabulated against altitude.
+
+    Attributes
+    ----------
+    altitudes_ft : ndarray, shape (k,)
+        Grid of altitudes [ft], increasing, containing the design altitude.
+    dx : ndarray, shape (k, 12)
+        Trim state at each altitude minus the design trim state (plant units; navigation states 0).
+    du : ndarray, shape (k, 6)
+        Trim input at each altitude minus the design trim input (plant units).
+    """
+
+    altitudes_ft: np.ndarray
+    dx: np.ndarray
+    du: np.ndarray
+
+    @classmethod
+    def build(cls, plant, design_trim, *, airspeed_ft_s: float, span_ft: float = 2000.0,
+              step_ft: float = 250.0) -> "TrimSchedule":
+        """Trim ``plant`` at ``airspeed_ft_s`` every ``step_ft`` within +-``span_ft`` of the design altitude.
+
+        Going outward from the design altitude, the grid stops at the first altitude with no trim
+        (above about 42,500 ft the 747 has no thrust left at 774 ft/s).
+        """
+        h0 = float(design_trim.x[S.h])
+        levels = {h0: design_trim}
+        for direction in (+1.0, -1.0):
+            for k in range(1, int(span_ft // step_ft) + 1):
+                h = h0 + direction * k * step_ft
+                try:
+                    levels[h] = trim(plant, altitude_ft=h, airspeed_ft_s=airspeed_ft_s)
+                except TrimError:
+                    break
+        alts = np.array(sorted(levels))
+        dx = np.array([levels[h].x - design_trim.x for h in alts])
+        dx[:, [S.x_north, S.y_east, S.h]] = 0.0
+        du = np.array([levels[h].u - design_trim.u for h in alts])
+        return cls(alts, dx, du)
+
+    def covers(self, altitude_ft) -> bool:
+        """Whether every altitude given lies within the grid."""
+        a = np.asarray(altitude_ft)
+        return bool(np.all((a >= self.altitudes_ft[0]) & (a <= self.altitudes_ft[-1])))
+
+    def state_offset(self, altitude_ft: float) -> np.ndarray:
+        """Trim state at ``altitude_ft`` minus the design trim state (12,), interpolated in altitude."""
+        return _interp_rows(altitude_ft, self.altitudes_ft, self.dx)
+
+    def input_offset(self, altitude_ft: float) -> np.ndarray:
+        """Trim input at ``altitude_ft`` minus the design trim input (6,), interpolated in altitude."""
+        return _interp_rows(altitude_ft, self.altitudes_ft, self.du)
+
+
+def _interp_rows(h: float, grid: np.ndarray, table: np.ndarray) -> np.ndarray:
+    i = int(np.clip(np.searchsorted(grid, h) - 1, 0, len(grid) - 2))
+    w = float(np.clip((h - grid[i]) / (grid[i + 1] - grid[i]), 0.0, 1.0))
+    return (1.0 - w) * table[i] + w * table[i + 1]
+
+
+@dataclass(frozen=True, eq=False)
+class ScheduledPlant:
+    """A plant (e.g. :class:`~flightsim.actuators.ActuatedPlant`) whose commands get the trim-input change at h."""
+
+    plant: object
+    schedule: TrimSchedule
+
+    @property
+    def state_names(self):
+        return self.plant.state_names
+
+    @property
+    def state_units(self):
+        return self.plant.state_units
+
+    @property
+    def input_names(self):
+        return self.plant.input_names
+
+    @property
+    def input_units(self):
+        return self.plant.input_units
+
+    def _command(self, x, u):
+        return np.asarray(u, dtype=float) + self.schedule.input_offset(float(x[S.h]))
+
+    def derivatives(self, t, x, u):
+        return self.plant.derivatives(t, x, self._command(x, u))
+
+    def positions(self, x, u):
+        return self.plant.positions(x, self._command(x, u))
+
+    def outputs(self, t, x, u):
+        return self.plant.outputs(t, x, self._command(x, u))
+
+
+@dataclass(frozen=True, eq=False)
+class ScheduledCoordinates:
+    """Paper coordinates measured from the trim at the current altitude (first 12 plant states)."""
+
+    coordinates: object
+    """The design's :class:`~flightsim.coordinates.PaperCoordinates`."""
+    schedule: TrimSchedule
+
+    def state_to_paper(self, x):
+        xp = np.asarray(x[:N_STATES], dtype=float)
+        return self.coordinates.state_to_paper(xp - self.schedule.state_offset(float(xp[S.h])))
+
+    def input_from_paper(self, v):
+        return self.coordinates.input_from_paper(v)
+
+    def input_to_paper(self, u):
+        return self.coordinates.input_to_paper(u)
+
+
+__all__ = ["TrimSchedule", "ScheduledPlant", "ScheduledCoordinates"]
