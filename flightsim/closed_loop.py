@@ -339,6 +339,31 @@ def _record(t_all, Y, actives, n_p, effective_input, controller, coords, identit
                 if xd is not None:
                     XD[k] = xd
         start = stop
+    plant_part = None if identity else (pn, pu, Y[:n_p].T, un, uu, UP)
+    return history_series(model_labels, X, XD, V, UA, plant=plant_part,
+                          controller=(controller.state_names, controller.state_units, Y[n_p:].T))
+
+
+def history_series(model_labels, X, XD, V, UA, *, plant=None, controller=None):
+    """The recorded series of a closed-loop run, named as the module docstring lists them.
+
+    Parameters
+    ----------
+    model_labels : (state names, state units, input names, input units) of the design model
+    X, XD : ndarray, shape (N, n)
+        Design-model state and desired state (NaN where the controller has no reference model).
+    V, UA : ndarray, shape (N, m)
+        Commanded and applied input, design-model units.
+    plant : (state names, state units, states (N, n_p), input names, input units, inputs (N, m_p)), optional
+        Plant-side histories, recorded as ``plant_<name>``.
+    controller : (names, units, states (N, n_c)), optional
+        The controller's own states. A name already taken by an earlier series is not recorded again.
+
+    Returns
+    -------
+    series, units : dict, dict
+    """
+    xn, xu, vn, vu = model_labels
     series, units = {}, {}
 
     def put(name, values, unit):
@@ -348,8 +373,7 @@ def _record(t_all, Y, actives, n_p, effective_input, controller, coords, identit
 
     for i, (name, unit) in enumerate(zip(xn, xu)):
         put(name, X[:, i], unit)
-    has_desired = not np.all(np.isnan(XD))
-    if has_desired:
+    if not np.all(np.isnan(XD)):
         for i, (name, unit) in enumerate(zip(xn, xu)):
             put(f"{name}_d", XD[:, i], unit)
         for i, (name, unit) in enumerate(zip(xn, xu)):
@@ -359,13 +383,16 @@ def _record(t_all, Y, actives, n_p, effective_input, controller, coords, identit
         put(f"{name}_cmd", V[:, i], unit)
     for i, (name, unit) in enumerate(zip(vn, vu)):
         put(name, UA[:, i], unit)
-    if not identity:
+    if plant is not None:
+        pn, pu, XP, un, uu, UP = plant
         for i, (name, unit) in enumerate(zip(pn, pu)):
-            put(f"plant_{name}", Y[i], unit)
+            put(f"plant_{name}", XP[:, i], unit)
         for i, (name, unit) in enumerate(zip(un, uu)):
             put(f"plant_{name}", UP[:, i], unit)
-    for i, (name, unit) in enumerate(zip(controller.state_names, controller.state_units)):
-        put(name, Y[n_p + i], unit)
+    if controller is not None:
+        cn, cu, XC = controller
+        for i, (name, unit) in enumerate(zip(cn, cu)):
+            put(name, XC[:, i], unit)
     return series, units
 
 

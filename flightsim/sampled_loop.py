@@ -23,7 +23,7 @@ import numpy as np
 
 from controllers.base import check_controller, desired_state_or_none
 
-from .closed_loop import SimulationDivergedError
+from .closed_loop import SimulationDivergedError, history_series
 from .failures import LockedInPlace, apply_failures, check_failures, failure_pattern
 from .results import SimResult
 from .state import INPUT_NAMES, INPUT_UNITS, STATE_NAMES, STATE_UNITS
@@ -53,8 +53,9 @@ def simulate_sampled(plant, controller, *, x0_plant, u0_plant, t_final_s: float,
     -------
     SimResult
         ``<x>``, ``<x>_d``, ``<x>_e``, ``error_norm`` (design-model units), applied inputs ``<u>``
-        (design-model units), ``plant_<state>`` and ``plant_<input>`` (plant units); ``meta`` as the
-        continuous runner's where it applies.
+        (design-model units), ``plant_<state>`` and ``plant_<input>`` (plant units), the controller's
+        own states (named as :func:`flightsim.closed_loop.history_series` names them); ``meta`` as
+        the continuous runner's where it applies.
     """
     wall0 = time.perf_counter()
     xn, xu, vn, vu = (tuple(getattr(model, a)) for a in ("state_names", "state_units", "input_names", "input_units"))
@@ -82,7 +83,8 @@ def simulate_sampled(plant, controller, *, x0_plant, u0_plant, t_final_s: float,
         u = limit(apply_failures(active, u_cmd, INPUT_NAMES))
         if k % sample_every == 0:
             xd = desired_state_or_none(controller, t, xc)
-            rows.append((t, x, xd, coordinates.input_to_paper(u), x_p.copy(), u.copy(), v))
+            xd = np.full(len(xn), np.nan) if xd is None else xd
+            rows.append((t, x, xd, coordinates.input_to_paper(u), x_p.copy(), u.copy(), v, xc.copy()))
         if k == n_frames:
             break
         if not (np.all(np.isfinite(x)) and np.max(np.abs(x)) < divergence_limit):
@@ -92,20 +94,10 @@ def simulate_sampled(plant, controller, *, x0_plant, u0_plant, t_final_s: float,
         x_p = plant.step(u)
     t_s = np.array([r[0] for r in rows])
     X, XD, UA = (np.array([r[i] for r in rows]) for i in (1, 2, 3))
-    XP, UP, V = (np.array([r[i] for r in rows]) for i in (4, 5, 6))
-    series, units = {}, {}
-    for i, (n, un) in enumerate(zip(xn, xu)):
-        series[n], units[n] = X[:, i], un
-        series[f"{n}_d"], units[f"{n}_d"] = XD[:, i], un
-        series[f"{n}_e"], units[f"{n}_e"] = X[:, i] - XD[:, i], un
-    series["error_norm"], units["error_norm"] = np.linalg.norm(X - XD, axis=1), "model units"
-    for i, (n, un) in enumerate(zip(vn, vu)):
-        series[f"{n}_cmd"], units[f"{n}_cmd"] = V[:, i], un
-        series[n], units[n] = UA[:, i], un
-    for i, (n, un) in enumerate(zip(STATE_NAMES, STATE_UNITS)):
-        series[f"plant_{n}"], units[f"plant_{n}"] = XP[:, i], un
-    for i, (n, un) in enumerate(zip(INPUT_NAMES, INPUT_UNITS)):
-        series[f"plant_{n}"], units[f"plant_{n}"] = UP[:, i], un
+    XP, UP, V, XC = (np.array([r[i] for r in rows]) for i in (4, 5, 6, 7))
+    series, units = history_series((xn, xu, vn, vu), X, XD, V, UA,
+                                   plant=(STATE_NAMES, STATE_UNITS, XP, INPUT_NAMES, INPUT_UNITS, UP),
+                                   controller=(controller.state_names, controller.state_units, XC))
     info = dict(meta or {})
     info.update({
         "failures": active, "failure_descriptions": [f.describe() for f in active],
