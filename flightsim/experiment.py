@@ -181,9 +181,7 @@ def run_scenario(scenario, *, plant_kind: str = "paper-linear", controller_type:
     throttle position in plant units, rad or throttle fraction), the plant outputs ``alpha``, ``beta``,
     ``airspeed``, ``thrust_left``, ``thrust_right``, ``qbar``.
     """
-    sc = load_scenario(scenario) if isinstance(scenario, (str, Path)) else scenario
-    if r_d is not None:
-        sc = dataclasses.replace(sc, r_d=tuple(float(v) for v in np.atleast_1d(r_d)))
+    sc = _scenario(scenario, r_d)
     setup = plant_setup(sc, plant_kind, hold_atmosphere=hold_atmosphere, actuator_dynamics=actuator_dynamics,
                         schedule_trim=schedule_trim) if setup is None else setup
     if setup.kind == "linear":
@@ -206,6 +204,14 @@ def run_scenario(scenario, *, plant_kind: str = "paper-linear", controller_type:
     if setup.actuators is not None:
         result = _with_plant_outputs(result, setup)
     return result
+
+
+def _scenario(scenario, r_d=None) -> Scenario:
+    """A scenario from a name, path or :class:`Scenario`, with its reference input optionally replaced."""
+    sc = load_scenario(scenario) if isinstance(scenario, (str, Path)) else scenario
+    if r_d is not None:
+        sc = dataclasses.replace(sc, r_d=tuple(float(v) for v in np.atleast_1d(r_d)))
+    return sc
 
 
 def _engine_out_as_perturbation(sc: Scenario, setup: PlantSetup) -> Scenario:
@@ -353,7 +359,7 @@ def reference_sweep(scenario, r_d_values, *, hold_atmosphere_options=(False, Tru
         Fly each size with the real atmosphere (False) and/or the atmosphere held at trim (True).
     progress : callable ``(done, total) -> None``, optional
     """
-    sc = load_scenario(scenario) if isinstance(scenario, (str, Path)) else scenario
+    sc = _scenario(scenario)
     setups = {hold: plant_setup(sc, "nonlinear", hold_atmosphere=hold) for hold in hold_atmosphere_options}
     linear_setup = plant_setup(sc, "linear")
     rows, total = [], len(r_d_values) * len(setups)
@@ -394,9 +400,7 @@ def run_scenario_jsbsim(scenario, *, controller_type: str | None = None, duratio
     from .jsbsim_plant import JSBSimPlant
     from .sampled_loop import simulate_sampled
 
-    sc = load_scenario(scenario) if isinstance(scenario, (str, Path)) else scenario
-    if r_d is not None:
-        sc = dataclasses.replace(sc, r_d=tuple(float(v) for v in np.atleast_1d(r_d)))
+    sc = _scenario(scenario, r_d)
     setup = plant_setup(sc, "nonlinear", actuator_dynamics=False)
     controller = build_controller(sc, setup.model, controller_type=controller_type)
     failures = build_failures(sc, coordinates=setup.coordinates, plant_input_names=INPUT_NAMES,
