@@ -38,6 +38,7 @@ from .plant import make_plant
 from .scenario import Scenario, build_controller, build_failures, load_scenario
 from .scheduling import ScheduledCoordinates, ScheduledPlant, TrimSchedule
 from .state import INPUT_NAMES, INPUT_UNITS, STATE_NAMES
+from .units import DEG_PER_RAD
 from .trim import trim
 
 PLANT_KINDS = ("nonlinear", "linear", "paper-linear")
@@ -241,8 +242,7 @@ def _with_plant_outputs(result, setup: PlantSetup):
                        ("thrust_right", "lbf"), ("qbar", "lbf/ft^2")):
         series[name], units[name] = np.array([o[name] for o in outs]), unit
     meta = dict(result.meta)
-    meta["actuator_limits"] = {name: (float(setup.actuators.minimum[i]), float(setup.actuators.maximum[i]))
-                               for i, name in enumerate(INPUT_NAMES)}
+    meta["limit_hit"] = dict(zip(INPUT_NAMES, setup.actuators.at_limit(u).any(axis=0).tolist()))
     meta["trim"] = setup.trim_point.summary()
     if setup.schedule is not None:
         meta["schedule_trim_range_ft"] = [float(setup.schedule.altitudes_ft[0]), float(setup.schedule.altitudes_ft[-1])]
@@ -283,16 +283,13 @@ def summarize(result) -> dict:
         "max_command": {n: float(np.max(np.abs(result[n]))) for n in meta["model_input_names"]},
         "wall_time_s": meta["wall_time_s"],
     }
-    if "actuator_limits" in meta:
-        limits = meta["actuator_limits"]
+    if "limit_hit" in meta:
         summary["max_deflection"] = {}
-        summary["limit_hit"] = {}
         for name, unit in zip(INPUT_NAMES, INPUT_UNITS):
             pos = np.asarray(result[f"plant_{name}"])
-            scale = 1.0 if unit == "1" else 180.0 / math.pi
+            scale = 1.0 if unit == "1" else DEG_PER_RAD
             summary["max_deflection"][name + ("_deg" if unit == "rad" else "")] = float(np.max(np.abs(pos)) * scale)
-            lo, hi = limits[name]
-            summary["limit_hit"][name] = bool(np.any(pos <= lo + 1e-9) or np.any(pos >= hi - 1e-9))
+        summary["limit_hit"] = dict(meta["limit_hit"])
         summary["any_limit_hit"] = any(summary["limit_hit"].values())
         summary["trim"] = meta["trim"]
         summary["hold_atmosphere"] = meta["hold_atmosphere"]
